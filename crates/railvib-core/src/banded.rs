@@ -1,0 +1,210 @@
+//! Symmetric banded matrices: storage, matrix-vector products and a Cholesky factorization.
+//!
+//! Storage is row-major lower band: row `i` holds `A[i, i-p..=i]` in `p + 1` slots,
+//! slot `k` is column `i - p + k` (slots left of column 0 are unused and must be zero).
+
+use crate::CoreError;
+
+/// A symmetric banded matrix of size `n` with half-bandwidth `p`.
+#[derive(Clone, Debug)]
+pub struct SymBand {
+    pub n: usize,
+    pub p: usize,
+    pub data: Vec<f64>,
+}
+
+impl SymBand {
+    pub fn new(n: usize, p: usize, data: Vec<f64>, name: &str) -> Result<Self, CoreError> {
+        if data.len() != n * (p + 1) {
+            return Err(CoreError::input(
+                name,
+                format!("has {} values, expected n*(p+1) = {}", data.len(), n * (p + 1)),
+            ));
+        }
+        if let Some(bad) = data.iter().position(|x| !x.is_finite()) {
+            return Err(CoreError::input(name, format!("value {} is not finite", bad)));
+        }
+        Ok(SymBand { n, p, data })
+    }
+
+    pub fn zeros(n: usize, p: usize) -> Self {
+        SymBand { n, p, data: vec![0.0; n * (p + 1)] }
+    }
+
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        if i - j > self.p {
+            0.0
+        } else {
+            self.data[i * (self.p + 1) + (j + self.p - i)]
+        }
+    }
+
+    /// `self + a*other` (same shape).
+    pub fn add_scaled(&self, a: f64, other: &SymBand) -> SymBand {
+        let data = self.data.iter().zip(&other.data).map(|(x, y)| x + a * y).collect();
+        SymBand { n: self.n, p: self.p, data }
+    }
+
+    /// `y = A x`.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        let p = self.p;
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..self.n {
+            let row = &self.data[i * (p + 1)..(i + 1) * (p + 1)];
+            let j0 = i.saturating_sub(p);
+            let mut acc = row[p] * x[i];
+            let xi = x[i];
+            for j in j0..i {
+                let a = row[j + p - i];
+                acc += a * x[j];
+                y[j] += a * xi;
+            }
+            y[i] += acc;
+        }
+    }
+}
+
+/// `y = A x + B z` for two symmetric banded matrices of the same shape, in one pass.
+pub fn matvec2(a: &SymBand, x: &[f64], b: &SymBand, z: &[f64], y: &mut [f64]) {
+    let p = a.p;
+    debug_assert_eq!(a.p, b.p);
+    y.iter_mut().for_each(|v| *v = 0.0);
+    for i in 0..a.n {
+        let ra = &a.data[i * (p + 1)..(i + 1) * (p + 1)];
+        let rb = &b.data[i * (p + 1)..(i + 1) * (p + 1)];
+        let j0 = i.saturating_sub(p);
+        let (xi, zi) = (x[i], z[i]);
+        let mut acc = ra[p] * xi + rb[p] * zi;
+        for j in j0..i {
+            let k = j + p - i;
+            acc += ra[k] * x[j] + rb[k] * z[j];
+            y[j] += ra[k] * xi + rb[k] * zi;
+        }
+        y[i] += acc;
+    }
+}
+
+/// Cholesky factor `A = L L^T` of a symmetric positive definite banded matrix.
+#[derive(Clone, Debug)]
+pub struct BandCholesky {
+    n: usize,
+    p: usize,
+    /// Lower band of L, same layout as `SymBand`; the diagonal slot holds 1/L[i,i].
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    pub fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
+        let (n, p) = (a.n, a.p);
+        let w = p + 1;
+        let mut l = vec![0.0; n * w];
+        for i in 0..n {
+            let j0 = i.saturating_sub(p);
+            for j in j0..=i {
+                let mut s = a.data[i * w + (j + p - i)];
+                // sum over k in [j0, j) of L[i,k] L[j,k]; L[j,k] needs k >= j - p, true since k >= i - p.
+                for k in j0..j {
+                    s -= l[i * w + (k + p - i)] * l[j * w + (k + p - j)];
+                }
+                if i == j {
+                    if !(s > 0.0) || !s.is_finite() {
+                        return Err(CoreError::NotPositiveDefinite { matrix: name.to_string(), row: i });
+                    }
+                    l[i * w + p] = 1.0 / s.sqrt();
+                } else {
+                    l[i * w + (j + p - i)] = s * l[j * w + p];
+                }
+            }
+        }
+        Ok(BandCholesky { n, p, l })
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Solve `A x = b` in place.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        let (n, p) = (self.n, self.p);
+        let w = p + 1;
+        // forward: L z = b
+        for i in 0..n {
+            let row = &self.l[i * w..(i + 1) * w];
+            let j0 = i.saturating_sub(p);
+            let mut s = x[i];
+            for j in j0..i {
+                s -= row[j + p - i] * x[j];
+            }
+            x[i] = s * row[p];
+        }
+        // backward: L^T x = z
+        for i in (0..n).rev() {
+            let xi = x[i] * self.l[i * w + p];
+            x[i] = xi;
+            let j0 = i.saturating_sub(p);
+            let row = &self.l[i * w..(i + 1) * w];
+            for j in j0..i {
+                x[j] -= row[j + p - i] * xi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(n: usize, p: usize) -> SymBand {
+        let mut a = SymBand::zeros(n, p);
+        for i in 0..n {
+            for k in 0..=p {
+                if i + k < p {
+                    continue;
+                }
+                let j = i + k - p;
+                a.data[i * (p + 1) + k] = if i == j { 4.0 + i as f64 * 0.01 } else { -0.7 / (1.0 + (i - j) as f64) + 0.001 * j as f64 };
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn cholesky_solves_banded_system() {
+        let a = spd(40, 3);
+        let x_true: Vec<f64> = (0..40).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b = vec![0.0; 40];
+        a.matvec(&x_true, &mut b);
+        let f = BandCholesky::factor(&a, "a").unwrap();
+        f.solve_in_place(&mut b);
+        for (x, y) in b.iter().zip(&x_true) {
+            assert!((x - y).abs() < 1e-13, "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn matvec_matches_dense_definition() {
+        let a = spd(10, 2);
+        let x: Vec<f64> = (0..10).map(|i| 1.0 + i as f64).collect();
+        let mut y = vec![0.0; 10];
+        a.matvec(&x, &mut y);
+        for i in 0..10 {
+            let dense: f64 = (0..10).map(|j| a.get(i, j) * x[j]).sum();
+            assert!((dense - y[i]).abs() < 1e-12);
+        }
+        let mut y2 = vec![0.0; 10];
+        let z: Vec<f64> = x.iter().map(|v| -2.0 * v).collect();
+        matvec2(&a, &x, &a, &z, &mut y2);
+        for i in 0..10 {
+            assert!((y2[i] + y[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn indefinite_matrix_is_rejected() {
+        let mut a = spd(5, 1);
+        a.data[2 * 2 + 1] = -1.0;
+        assert!(matches!(BandCholesky::factor(&a, "a"), Err(CoreError::NotPositiveDefinite { row: 2, .. })));
+    }
+}

@@ -1,0 +1,664 @@
+//! The coupled train–track time loop.
+//!
+//! Track (banded, constant matrices) and vehicles (dense blocks, constant matrices) are
+//! coupled only through the wheelset contact forces. With the constant effective Newmark
+//! matrix `A = K + a0 M + a1 C` factorized once, every step is solved in the space of the
+//! `m` unknown contact forces `f` (dynamic parts `R - Q`):
+//!
+//! * `u = A^{-1}(b + sum_j c_j f_j)` where `c_j` spreads `f_j` onto the rail through the
+//!   element shape functions (downward) and onto wheelset `j` (upward);
+//! * the contact compression `g = V - W` and its rate are then affine in `f`:
+//!   `g = g0 + G f`, `gdot = gd0 + H f`, with the small `m x m` matrices `G`, `H` built from
+//!   a few cached columns of `A_track^{-1}` (refreshed only when a wheel enters a new element)
+//!   and the vehicle block inverses;
+//! * the contact laws close the system `f = F(g, gdot)`; Newton's method solves it (one
+//!   iteration is exact for the linear laws), then one more banded solve gives `u`.
+//!
+//! The rail velocity under a moving wheel includes the convective term
+//! `dW/dt = dw/dt + v dw/dx`, so the visco-elastic law gives non-symmetric coupling.
+
+use crate::banded::{matvec2, BandCholesky, SymBand};
+use crate::contact::ContactLaw;
+use crate::dense;
+use crate::newmark::Newmark;
+use crate::shape::{hermite, locate, Shape};
+use crate::CoreError;
+
+/// The track beam: constant matrices over the free DOFs and the element-to-DOF map.
+#[derive(Clone, Debug)]
+pub struct Track {
+    pub mass: SymBand,
+    pub damping: SymBand,
+    pub stiffness: SymBand,
+    pub element_length: f64,
+    pub n_elements: usize,
+    /// `4 * n_elements` free-DOF indices of `[w1, w1', w2, w2']`; negative = constrained.
+    pub element_dofs: Vec<i64>,
+}
+
+/// All vehicle DOFs: a block-diagonal system, one dense block per vehicle.
+#[derive(Clone, Debug, Default)]
+pub struct Vehicles {
+    /// Sizes of the diagonal blocks, in DOF order.
+    pub block_sizes: Vec<usize>,
+    /// Concatenated row-major blocks.
+    pub mass: Vec<f64>,
+    pub damping: Vec<f64>,
+    pub stiffness: Vec<f64>,
+}
+
+/// One wheelset (or a prescribed moving load when `dof` is `None`).
+#[derive(Clone, Copy, Debug)]
+pub struct Wheel {
+    /// Distance behind the leading wheelset [m].
+    pub offset: f64,
+    /// Index of the wheelset bounce DOF in the vehicle DOF vector.
+    pub dof: Option<usize>,
+    /// Static load `Q` the wheelset presses on the rail [N].
+    pub static_load: f64,
+    pub law: ContactLaw,
+}
+
+#[derive(Clone, Debug)]
+pub struct Settings {
+    pub dt: f64,
+    pub beta: f64,
+    pub gamma: f64,
+    pub n_steps: usize,
+    /// Train speed [m/s].
+    pub speed: f64,
+    /// Position of the leading wheelset at t = 0 [m].
+    pub lead_start: f64,
+    /// Record histories every `every` steps (step 0 included).
+    pub every: usize,
+    /// Fixed track sections [m] whose response is recorded.
+    pub sections: Vec<f64>,
+    /// Record the whole track DOF vector every `field_every` steps (0 = never).
+    pub field_every: usize,
+    /// Newton tolerance on the contact-force residual, relative to the largest static load.
+    pub newton_tol: f64,
+    pub newton_max_iter: usize,
+    /// A displacement larger than this [m] anywhere is taken as divergence.
+    pub divergence_limit: f64,
+}
+
+/// Initial displacements and velocities (accelerations follow from the equations of motion).
+#[derive(Clone, Debug, Default)]
+pub struct InitialState {
+    pub track_u: Vec<f64>,
+    pub track_v: Vec<f64>,
+    pub vehicle_u: Vec<f64>,
+    pub vehicle_v: Vec<f64>,
+}
+
+/// Recorded histories; every 2-D array is time-major (`[record * width + column]`).
+#[derive(Clone, Debug, Default)]
+pub struct Histories {
+    pub n_records: usize,
+    pub time: Vec<f64>,
+    pub contact_force: Vec<f64>,
+    pub wheel_displacement: Vec<f64>,
+    pub wheel_velocity: Vec<f64>,
+    pub wheel_acceleration: Vec<f64>,
+    pub rail_displacement: Vec<f64>,
+    pub rail_velocity: Vec<f64>,
+    pub vehicle_displacement: Vec<f64>,
+    pub vehicle_velocity: Vec<f64>,
+    pub vehicle_acceleration: Vec<f64>,
+    pub section_displacement: Vec<f64>,
+    pub section_velocity: Vec<f64>,
+    pub section_acceleration: Vec<f64>,
+    pub section_curvature: Vec<f64>,
+    pub n_fields: usize,
+    pub field_time: Vec<f64>,
+    pub field_displacement: Vec<f64>,
+    /// Newton iterations summed over all steps, and the most in one step.
+    pub newton_iterations: usize,
+    pub newton_max_iterations: usize,
+}
+
+/// Where a wheel is this step.
+#[derive(Clone, Copy, Debug, Default)]
+struct Position {
+    on_track: bool,
+    element: usize,
+    dofs: [i64; 4],
+    shape: Shape,
+}
+
+impl Position {
+    fn at(x: f64, track: &Track) -> Position {
+        match locate(x, track.element_length, track.n_elements) {
+            None => Position::default(),
+            Some((e, xi)) => {
+                let d = &track.element_dofs[4 * e..4 * e + 4];
+                let mut shape = hermite(xi, track.element_length);
+                let dofs = [d[0], d[1], d[2], d[3]];
+                for k in 0..4 {
+                    if dofs[k] < 0 {
+                        shape.n[k] = 0.0;
+                        shape.dn[k] = 0.0;
+                        shape.ddn[k] = 0.0;
+                    }
+                }
+                Position { on_track: true, element: e, dofs, shape }
+            }
+        }
+    }
+
+    /// `(N.u, N'.u, N''.u)` for a track DOF vector `u`.
+    #[inline]
+    fn interpolate(&self, u: &[f64]) -> (f64, f64, f64) {
+        if !self.on_track {
+            return (0.0, 0.0, 0.0);
+        }
+        let (mut w, mut dw, mut ddw) = (0.0, 0.0, 0.0);
+        for k in 0..4 {
+            if self.dofs[k] >= 0 {
+                let x = u[self.dofs[k] as usize];
+                w += self.shape.n[k] * x;
+                dw += self.shape.dn[k] * x;
+                ddw += self.shape.ddn[k] * x;
+            }
+        }
+        (w, dw, ddw)
+    }
+
+    #[inline]
+    fn spread(&self, value: f64, rhs: &mut [f64]) {
+        if !self.on_track {
+            return;
+        }
+        for k in 0..4 {
+            if self.dofs[k] >= 0 {
+                rhs[self.dofs[k] as usize] += self.shape.n[k] * value;
+            }
+        }
+    }
+}
+
+/// Block-diagonal vehicle matrices, stored per block.
+struct BlockDiag {
+    offsets: Vec<usize>,
+    sizes: Vec<usize>,
+    starts: Vec<usize>,
+    data: Vec<f64>,
+    block_of: Vec<usize>,
+}
+
+impl BlockDiag {
+    fn new(sizes: &[usize], data: Vec<f64>) -> Self {
+        let mut offsets = Vec::new();
+        let mut starts = Vec::new();
+        let mut block_of = Vec::new();
+        let (mut off, mut start) = (0, 0);
+        for (b, &s) in sizes.iter().enumerate() {
+            offsets.push(off);
+            starts.push(start);
+            block_of.extend(std::iter::repeat(b).take(s));
+            off += s;
+            start += s * s;
+        }
+        BlockDiag { offsets, sizes: sizes.to_vec(), starts, data, block_of }
+    }
+
+    fn map<F: Fn(usize, &[f64]) -> Result<Vec<f64>, CoreError>>(&self, f: F) -> Result<BlockDiag, CoreError> {
+        let mut data = Vec::with_capacity(self.data.len());
+        for b in 0..self.sizes.len() {
+            let s = self.sizes[b];
+            data.extend(f(b, &self.data[self.starts[b]..self.starts[b] + s * s])?);
+        }
+        Ok(BlockDiag { data, ..self.clone_layout() })
+    }
+
+    fn clone_layout(&self) -> BlockDiag {
+        BlockDiag {
+            offsets: self.offsets.clone(),
+            sizes: self.sizes.clone(),
+            starts: self.starts.clone(),
+            data: Vec::new(),
+            block_of: self.block_of.clone(),
+        }
+    }
+
+    #[inline]
+    fn get(&self, i: usize, j: usize) -> f64 {
+        let b = self.block_of[i];
+        if self.block_of[j] != b {
+            return 0.0;
+        }
+        let (o, s) = (self.offsets[b], self.sizes[b]);
+        self.data[self.starts[b] + (i - o) * s + (j - o)]
+    }
+
+    /// `y = A x` (overwrites y).
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        for b in 0..self.sizes.len() {
+            let (o, s, st) = (self.offsets[b], self.sizes[b], self.starts[b]);
+            for i in 0..s {
+                let row = &self.data[st + i * s..st + (i + 1) * s];
+                y[o + i] = row.iter().zip(&x[o..o + s]).map(|(a, b)| a * b).sum();
+            }
+        }
+    }
+
+    /// `y += A x + B z`.
+    fn matvec2_add(&self, x: &[f64], other: &BlockDiag, z: &[f64], y: &mut [f64]) {
+        for b in 0..self.sizes.len() {
+            let (o, s, st) = (self.offsets[b], self.sizes[b], self.starts[b]);
+            for i in 0..s {
+                let ra = &self.data[st + i * s..st + (i + 1) * s];
+                let rb = &other.data[st + i * s..st + (i + 1) * s];
+                let mut acc = 0.0;
+                for k in 0..s {
+                    acc += ra[k] * x[o + k] + rb[k] * z[o + k];
+                }
+                y[o + i] += acc;
+            }
+        }
+    }
+}
+
+fn check_finite(name: &str, v: &[f64]) -> Result<(), CoreError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(CoreError::input(name, format!("entry {i} is not finite"))),
+        None => Ok(()),
+    }
+}
+
+fn validate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings, init: &InitialState) -> Result<(), CoreError> {
+    let n_t = track.mass.n;
+    if track.damping.n != n_t || track.stiffness.n != n_t || track.damping.p != track.mass.p || track.stiffness.p != track.mass.p {
+        return Err(CoreError::input("track matrices", "mass, damping and stiffness must have the same size and bandwidth".into()));
+    }
+    if track.n_elements == 0 || !(track.element_length > 0.0 && track.element_length.is_finite()) {
+        return Err(CoreError::input("element_length", format!("{} with {} elements", track.element_length, track.n_elements)));
+    }
+    if track.element_dofs.len() != 4 * track.n_elements {
+        return Err(CoreError::input("element_dofs", format!("has {} entries, expected {}", track.element_dofs.len(), 4 * track.n_elements)));
+    }
+    if let Some(d) = track.element_dofs.iter().find(|&&d| d >= n_t as i64) {
+        return Err(CoreError::input("element_dofs", format!("index {d} >= number of track DOFs {n_t}")));
+    }
+    let n_v: usize = veh.block_sizes.iter().sum();
+    let n_sq: usize = veh.block_sizes.iter().map(|s| s * s).sum();
+    for (name, m) in [("vehicle mass", &veh.mass), ("vehicle damping", &veh.damping), ("vehicle stiffness", &veh.stiffness)] {
+        if m.len() != n_sq {
+            return Err(CoreError::input(name, format!("has {} values, expected {n_sq}", m.len())));
+        }
+        check_finite(name, m)?;
+    }
+    for (j, w) in wheels.iter().enumerate() {
+        if let Some(d) = w.dof {
+            if d >= n_v {
+                return Err(CoreError::input("wheel dof", format!("wheel {j}: DOF {d} >= number of vehicle DOFs {n_v}")));
+            }
+        }
+        if !w.offset.is_finite() || !w.static_load.is_finite() {
+            return Err(CoreError::input("wheels", format!("wheel {j}: offset and static load must be finite")));
+        }
+    }
+    if set.every == 0 {
+        return Err(CoreError::input("every", "must be at least 1".into()));
+    }
+    if !set.speed.is_finite() || !set.lead_start.is_finite() {
+        return Err(CoreError::input("speed", "speed and start position must be finite".into()));
+    }
+    for &x in &set.sections {
+        if locate(x, track.element_length, track.n_elements).is_none() {
+            return Err(CoreError::input("sections", format!("section {x} m is outside the track")));
+        }
+    }
+    for (name, v, n) in [
+        ("initial track_u", &init.track_u, n_t),
+        ("initial track_v", &init.track_v, n_t),
+        ("initial vehicle_u", &init.vehicle_u, n_v),
+        ("initial vehicle_v", &init.vehicle_v, n_v),
+    ] {
+        if !v.is_empty() && v.len() != n {
+            return Err(CoreError::input(name, format!("has {} values, expected {n}", v.len())));
+        }
+        check_finite(name, v)?;
+    }
+    Ok(())
+}
+
+/// Run the coupled simulation.
+pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings, init: &InitialState) -> Result<Histories, CoreError> {
+    validate(track, veh, wheels, set, init)?;
+    let nm = Newmark::new(set.dt, set.beta, set.gamma)?;
+    let n_t = track.mass.n;
+    let n_v: usize = veh.block_sizes.iter().sum();
+    let n_w = wheels.len();
+    let v = set.speed;
+
+    // constant effective matrices
+    let a_track = track.stiffness.add_scaled(nm.a0, &track.mass).add_scaled(nm.a1, &track.damping);
+    let chol = BandCholesky::factor(&a_track, "track effective matrix K + a0 M + a1 C")?;
+    let m_v = BlockDiag::new(&veh.block_sizes, veh.mass.clone());
+    let c_v = BlockDiag::new(&veh.block_sizes, veh.damping.clone());
+    let k_v = BlockDiag::new(&veh.block_sizes, veh.stiffness.clone());
+    let a_v_inv = k_v.map(|b, kb| {
+        let s = veh.block_sizes[b];
+        let st = m_v.starts[b];
+        let a: Vec<f64> = (0..s * s).map(|i| kb[i] + nm.a0 * m_v.data[st + i] + nm.a1 * c_v.data[st + i]).collect();
+        dense::inverse(&a, s, &format!("effective matrix of vehicle block {b}"))
+    })?;
+
+    // state
+    let zeros_or = |x: &Vec<f64>, n: usize| if x.is_empty() { vec![0.0; n] } else { x.clone() };
+    let mut u_t = zeros_or(&init.track_u, n_t);
+    let mut v_t = zeros_or(&init.track_v, n_t);
+    let mut a_t = vec![0.0; n_t];
+    let mut u_v = zeros_or(&init.vehicle_u, n_v);
+    let mut v_v = zeros_or(&init.vehicle_v, n_v);
+    let mut a_v = vec![0.0; n_v];
+
+    let coupled: Vec<usize> = (0..n_w).filter(|&j| wheels[j].dof.is_some()).collect();
+    let m = coupled.len();
+    let all_linear = coupled.iter().all(|&j| wheels[j].law.is_linear());
+    let q_scale = wheels.iter().map(|w| w.static_load.abs()).fold(1.0, f64::max);
+
+    let mut pos = vec![Position::default(); n_w];
+    let place = |t: f64, pos: &mut Vec<Position>| {
+        for (j, w) in wheels.iter().enumerate() {
+            pos[j] = Position::at(set.lead_start + v * t - w.offset, track);
+        }
+    };
+
+    // contact force (dynamic part) of each coupled wheel from the current state
+    let contact_from_state = |pos: &[Position], u_t: &[f64], v_t: &[f64], u_v: &[f64], v_v: &[f64], j: usize| -> f64 {
+        let q = wheels[j].dof.unwrap();
+        let (w, dw, _) = pos[j].interpolate(u_t);
+        let (wt, _, _) = pos[j].interpolate(v_t);
+        wheels[j].law.eval(u_v[q] - w, v_v[q] - wt - v * dw).force
+    };
+
+    // initial accelerations from the equations of motion
+    place(0.0, &mut pos);
+    let mut f = vec![0.0; m];
+    {
+        let mut rhs_t = vec![0.0; n_t];
+        let mut tmp = vec![0.0; n_t];
+        matvec2(&track.damping, &v_t, &track.stiffness, &u_t, &mut tmp);
+        for i in 0..n_t {
+            rhs_t[i] = -tmp[i];
+        }
+        let mut rhs_v = vec![0.0; n_v];
+        let neg_v: Vec<f64> = v_v.iter().map(|x| -x).collect();
+        let neg_u: Vec<f64> = u_v.iter().map(|x| -x).collect();
+        c_v.matvec2_add(&neg_v, &k_v, &neg_u, &mut rhs_v);
+        for (j, w) in wheels.iter().enumerate() {
+            pos[j].spread(w.static_load, &mut rhs_t);
+        }
+        for (i, &j) in coupled.iter().enumerate() {
+            f[i] = contact_from_state(&pos, &u_t, &v_t, &u_v, &v_v, j);
+            pos[j].spread(f[i], &mut rhs_t);
+            rhs_v[wheels[j].dof.unwrap()] -= f[i];
+        }
+        let m_chol = BandCholesky::factor(&track.mass, "track mass matrix")?;
+        m_chol.solve_in_place(&mut rhs_t);
+        a_t.copy_from_slice(&rhs_t);
+        let m_v_inv = m_v.map(|b, mb| dense::inverse(mb, veh.block_sizes[b], &format!("mass matrix of vehicle block {b}")))?;
+        m_v_inv.matvec(&rhs_v, &mut a_v);
+    }
+
+    // outputs
+    let every = set.every;
+    let n_rec = set.n_steps / every + 1;
+    let n_sec = set.sections.len();
+    let n_fields = if set.field_every > 0 { set.n_steps / set.field_every + 1 } else { 0 };
+    let mut h = Histories {
+        n_records: n_rec,
+        time: vec![0.0; n_rec],
+        contact_force: vec![0.0; n_rec * n_w],
+        wheel_displacement: vec![0.0; n_rec * n_w],
+        wheel_velocity: vec![0.0; n_rec * n_w],
+        wheel_acceleration: vec![0.0; n_rec * n_w],
+        rail_displacement: vec![0.0; n_rec * n_w],
+        rail_velocity: vec![0.0; n_rec * n_w],
+        vehicle_displacement: vec![0.0; n_rec * n_v],
+        vehicle_velocity: vec![0.0; n_rec * n_v],
+        vehicle_acceleration: vec![0.0; n_rec * n_v],
+        section_displacement: vec![0.0; n_rec * n_sec],
+        section_velocity: vec![0.0; n_rec * n_sec],
+        section_acceleration: vec![0.0; n_rec * n_sec],
+        section_curvature: vec![0.0; n_rec * n_sec],
+        n_fields,
+        field_time: vec![0.0; n_fields],
+        field_displacement: vec![0.0; n_fields * n_t],
+        newton_iterations: 0,
+        newton_max_iterations: 0,
+    };
+    let sections: Vec<Position> = set.sections.iter().map(|&x| Position::at(x, track)).collect();
+    let mut f_all = vec![0.0; n_w];
+    let record = |h: &mut Histories, r: usize, t: f64, pos: &[Position], f_all: &[f64], u_t: &[f64], v_t: &[f64], a_t: &[f64], u_v: &[f64], v_v: &[f64], a_v: &[f64]| {
+        h.time[r] = t;
+        for (j, w) in wheels.iter().enumerate() {
+            let (ww, dw, _) = pos[j].interpolate(u_t);
+            let (wt, _, _) = pos[j].interpolate(v_t);
+            let k = r * n_w + j;
+            h.contact_force[k] = w.static_load + f_all[j];
+            h.rail_displacement[k] = ww;
+            h.rail_velocity[k] = wt + v * dw;
+            match w.dof {
+                Some(q) => {
+                    h.wheel_displacement[k] = u_v[q];
+                    h.wheel_velocity[k] = v_v[q];
+                    h.wheel_acceleration[k] = a_v[q];
+                }
+                None => {
+                    h.wheel_displacement[k] = ww;
+                    h.wheel_velocity[k] = wt + v * dw;
+                    h.wheel_acceleration[k] = f64::NAN; // filled below only when meaningful
+                }
+            }
+        }
+        h.vehicle_displacement[r * n_v..(r + 1) * n_v].copy_from_slice(u_v);
+        h.vehicle_velocity[r * n_v..(r + 1) * n_v].copy_from_slice(v_v);
+        h.vehicle_acceleration[r * n_v..(r + 1) * n_v].copy_from_slice(a_v);
+        for (s, p) in sections.iter().enumerate() {
+            let (w, _, curv) = p.interpolate(u_t);
+            let k = r * n_sec + s;
+            h.section_displacement[k] = w;
+            h.section_velocity[k] = p.interpolate(v_t).0;
+            h.section_acceleration[k] = p.interpolate(a_t).0;
+            h.section_curvature[k] = curv;
+        }
+    };
+    for (i, &j) in coupled.iter().enumerate() {
+        f_all[j] = f[i];
+    }
+    record(&mut h, 0, 0.0, &pos, &f_all, &u_t, &v_t, &a_t, &u_v, &v_v, &a_v);
+    if n_fields > 0 {
+        h.field_displacement[..n_t].copy_from_slice(&u_t);
+    }
+
+    // workspaces
+    let mut hacc_t = vec![0.0; n_t];
+    let mut hvel_t = vec![0.0; n_t];
+    let mut hacc_v = vec![0.0; n_v];
+    let mut hvel_v = vec![0.0; n_v];
+    let mut rhs_t = vec![0.0; n_t];
+    let mut y_t = vec![0.0; n_t];
+    let mut rhs_v = vec![0.0; n_v];
+    let mut y_v = vec![0.0; n_v];
+    let mut cols = vec![vec![0.0; 4 * n_t]; m]; // columns of A_track^{-1} at the wheel's element DOFs
+    let mut cached: Vec<Option<usize>> = vec![None; m];
+    let mut g0 = vec![0.0; m];
+    let mut gd0 = vec![0.0; m];
+    let mut gm = vec![0.0; m * m];
+    let mut hm = vec![0.0; m * m];
+    let mut jac = vec![0.0; m * m];
+    let mut res = vec![0.0; m];
+    let mut piv = vec![0usize; m];
+    let mut work = vec![0.0; m];
+    let mut col = vec![0.0; n_t];
+
+    for step in 1..=set.n_steps {
+        let t = step as f64 * nm.dt;
+        place(t, &mut pos);
+        // refresh cached inverse columns when a coupled wheel enters a new element
+        for (i, &j) in coupled.iter().enumerate() {
+            let p = &pos[j];
+            if p.on_track && cached[i] != Some(p.element) {
+                for k in 0..4 {
+                    let d = p.dofs[k];
+                    if d >= 0 {
+                        col.iter_mut().for_each(|c| *c = 0.0);
+                        col[d as usize] = 1.0;
+                        chol.solve_in_place(&mut col);
+                        for r in 0..n_t {
+                            cols[i][r * 4 + k] = col[r];
+                        }
+                    } else {
+                        for r in 0..n_t {
+                            cols[i][r * 4 + k] = 0.0;
+                        }
+                    }
+                }
+                cached[i] = Some(p.element);
+            }
+        }
+        // Newmark history terms and right-hand sides
+        for i in 0..n_t {
+            let (ha, hv) = nm.history(u_t[i], v_t[i], a_t[i]);
+            hacc_t[i] = ha;
+            hvel_t[i] = hv;
+        }
+        for i in 0..n_v {
+            let (ha, hv) = nm.history(u_v[i], v_v[i], a_v[i]);
+            hacc_v[i] = ha;
+            hvel_v[i] = hv;
+        }
+        matvec2(&track.mass, &hacc_t, &track.damping, &hvel_t, &mut rhs_t);
+        rhs_t.iter_mut().for_each(|x| *x = -*x);
+        for (j, w) in wheels.iter().enumerate() {
+            pos[j].spread(w.static_load, &mut rhs_t);
+        }
+        rhs_v.iter_mut().for_each(|x| *x = 0.0);
+        m_v.matvec2_add(&hacc_v, &c_v, &hvel_v, &mut rhs_v);
+        rhs_v.iter_mut().for_each(|x| *x = -*x);
+        y_t.copy_from_slice(&rhs_t);
+        chol.solve_in_place(&mut y_t);
+        a_v_inv.matvec(&rhs_v, &mut y_v);
+
+        // contact kinematics, affine in the contact forces
+        for (i, &ji) in coupled.iter().enumerate() {
+            let pi = &pos[ji];
+            let qi = wheels[ji].dof.unwrap();
+            let (wy, dwy, _) = pi.interpolate(&y_t);
+            let (whv, _, _) = pi.interpolate(&hvel_t);
+            g0[i] = y_v[qi] - wy;
+            gd0[i] = nm.a1 * g0[i] + (hvel_v[qi] - whv) - v * dwy;
+            for (jj, &jw) in coupled.iter().enumerate() {
+                let pj = &pos[jw];
+                let qj = wheels[jw].dof.unwrap();
+                let (mut x, mut dx) = (0.0, 0.0);
+                if pi.on_track && pj.on_track {
+                    let cj = &cols[jj];
+                    for a in 0..4 {
+                        let d = pi.dofs[a];
+                        if d < 0 {
+                            continue;
+                        }
+                        let row = &cj[d as usize * 4..d as usize * 4 + 4];
+                        let rn = row[0] * pj.shape.n[0] + row[1] * pj.shape.n[1] + row[2] * pj.shape.n[2] + row[3] * pj.shape.n[3];
+                        x += pi.shape.n[a] * rn;
+                        dx += pi.shape.dn[a] * rn;
+                    }
+                }
+                let gij = -x - a_v_inv.get(qi, qj);
+                gm[i * m + jj] = gij;
+                hm[i * m + jj] = nm.a1 * gij - v * dx;
+            }
+        }
+
+        // Newton iteration on the contact forces
+        let mut iters = 0;
+        loop {
+            iters += 1;
+            let mut res_max: f64 = 0.0;
+            for (i, &ji) in coupled.iter().enumerate() {
+                let mut g = g0[i];
+                let mut gd = gd0[i];
+                for jj in 0..m {
+                    g += gm[i * m + jj] * f[jj];
+                    gd += hm[i * m + jj] * f[jj];
+                }
+                let e = wheels[ji].law.eval(g, gd);
+                res[i] = -(f[i] - e.force);
+                res_max = res_max.max(res[i].abs());
+                for jj in 0..m {
+                    jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
+                }
+                jac[i * m + i] += 1.0;
+            }
+            if !all_linear && res_max <= set.newton_tol * q_scale {
+                iters -= 1;
+                break;
+            }
+            if m > 0 {
+                if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
+                    return Err(CoreError::Diverged {
+                        step,
+                        time: t,
+                        reason: format!("the contact Jacobian is singular at wheelset index {}", coupled[row]),
+                    });
+                }
+                dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
+                for i in 0..m {
+                    f[i] += res[i];
+                }
+            }
+            if all_linear {
+                break;
+            }
+            if iters >= set.newton_max_iter {
+                let (worst, _) = res.iter().enumerate().fold((0, 0.0), |acc, (i, r)| if r.abs() > acc.1 { (i, r.abs()) } else { acc });
+                return Err(CoreError::NewtonFailed { step, time: t, wheel: coupled.get(worst).copied().unwrap_or(0), residual: res_max });
+            }
+        }
+        h.newton_iterations += iters;
+        h.newton_max_iterations = h.newton_max_iterations.max(iters);
+
+        // final displacements
+        for (i, &j) in coupled.iter().enumerate() {
+            pos[j].spread(f[i], &mut rhs_t);
+            rhs_v[wheels[j].dof.unwrap()] -= f[i];
+            if !f[i].is_finite() || f[i].abs() > 1e6 * q_scale {
+                return Err(CoreError::Diverged { step, time: t, reason: format!("contact force of wheelset index {j} is {}", f[i]) });
+            }
+        }
+        chol.solve_in_place(&mut rhs_t);
+        std::mem::swap(&mut u_t, &mut rhs_t);
+        a_v_inv.matvec(&rhs_v, &mut y_v);
+        std::mem::swap(&mut u_v, &mut y_v);
+        for i in 0..n_t {
+            a_t[i] = nm.a0 * u_t[i] + hacc_t[i];
+            v_t[i] = nm.a1 * u_t[i] + hvel_t[i];
+        }
+        for i in 0..n_v {
+            a_v[i] = nm.a0 * u_v[i] + hacc_v[i];
+            v_v[i] = nm.a1 * u_v[i] + hvel_v[i];
+        }
+        if step % 64 == 0 || step == set.n_steps {
+            let worst = u_t.iter().chain(u_v.iter()).fold(0.0f64, |acc, x| if x.is_finite() { acc.max(x.abs()) } else { f64::INFINITY });
+            if !(worst <= set.divergence_limit) {
+                return Err(CoreError::Diverged { step, time: t, reason: format!("a displacement reached {worst:e} m (limit {:e} m)", set.divergence_limit) });
+            }
+        }
+        if step % every == 0 {
+            for (i, &j) in coupled.iter().enumerate() {
+                f_all[j] = f[i];
+            }
+            record(&mut h, step / every, t, &pos, &f_all, &u_t, &v_t, &a_t, &u_v, &v_v, &a_v);
+        }
+        if set.field_every > 0 && step % set.field_every == 0 {
+            let r = step / set.field_every;
+            h.field_time[r] = t;
+            h.field_displacement[r * n_t..(r + 1) * n_t].copy_from_slice(&u_t);
+        }
+    }
+    Ok(h)
+}

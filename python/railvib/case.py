@@ -1,0 +1,140 @@
+"""A case: track, train, contact law, solver and output settings; TOML in and out."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from .config import check_fields, from_dict, param, set_by_path, to_dict
+from .contact import Contact, get_law
+from .errors import CaseError
+from .settings import Output, Solver
+from .track import Track
+from .train import Train
+
+EXAMPLES = {"stiffness-step": "stiffness_step.toml"}
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything one simulation needs."""
+
+    track: Track = param(doc="the deformable track")
+    train: Train = param(doc="the train")
+    contact: Contact = param(Contact(), doc="wheel-rail contact law")
+    solver: Solver = param(Solver(), doc="time integration")
+    output: Output = param(Output(), doc="recorded outputs")
+    title: str = param("", doc="free text")
+
+    def with_speed(self, speed: float) -> "Case":
+        return dataclasses.replace(self, train=self.train.with_speed(speed))
+
+    def with_contact_law(self, law: str) -> "Case":
+        return dataclasses.replace(self, contact=dataclasses.replace(self.contact, law=law))
+
+    def with_time_step(self, time_step: float) -> "Case":
+        return dataclasses.replace(self, solver=dataclasses.replace(self.solver, time_step=time_step))
+
+    def with_overrides(self, overrides: dict[str, Any]) -> "Case":
+        """A copy with dotted keys replaced (``{"train.speed": 80.0}``), fully re-validated."""
+        data = to_dict(self)
+        for key, value in overrides.items():
+            set_by_path(data, Case, key, value)
+        return case_from_dict(data)
+
+    @property
+    def end_time(self) -> float:
+        if self.solver.end_time is not None:
+            return self.solver.end_time
+        if self.train.speed <= 0:
+            raise CaseError("solver.end_time", None, "must be given when the train speed is 0")
+        return (self.track.length - self.train.start_position) / self.train.speed
+
+    @property
+    def n_steps(self) -> int:
+        return max(1, int(round(self.end_time / self.solver.time_step)))
+
+    def validate(self) -> "Case":
+        """Run every field and cross-field check; returns self."""
+        check_fields(self)
+        self.track.validate("track")
+        self.train.validate("train")
+        get_law(self.contact.law)
+        for i, x in enumerate(self.output.sections):
+            if not 0 <= x <= self.track.length:
+                raise CaseError(f"output.sections[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
+        if self.train.start_position > 0:
+            raise CaseError("train.start_position", self.train.start_position, "must be <= 0: every wheelset starts on the rigid track before x = 0")
+        end = self.end_time
+        if end / self.solver.time_step > 5e7:
+            raise CaseError("solver.time_step", self.solver.time_step, f"gives {end / self.solver.time_step:.3g} steps; at most 5e7 allowed")
+        return self
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(to_dict(self))
+
+
+def case_from_dict(data: dict) -> Case:
+    if not isinstance(data, dict):
+        raise CaseError("case", data, "must be a TOML document")
+    return from_dict(Case, data).validate()
+
+
+def case_from_toml(text: str, source: str = "<string>") -> Case:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(source, None, f"is not valid TOML: {exc}") from None
+    return case_from_dict(data)
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a TOML case file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CaseError(str(p), None, "no such case file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(str(p), None, f"cannot be read as a text file ({exc.__class__.__name__}: {exc})") from None
+    return case_from_toml(text, str(p))
+
+
+def example_text(name: str) -> str:
+    if name not in EXAMPLES:
+        raise CaseError("example", name, "is not a shipped example; allowed: " + ", ".join(repr(n) for n in EXAMPLES))
+    return resources.files("railvib.cases").joinpath(EXAMPLES[name]).read_text(encoding="utf-8")
+
+
+def example_case(name: str = "stiffness-step") -> Case:
+    """A shipped example case (``stiffness-step`` is the reference study of MODEL.md)."""
+    return case_from_toml(example_text(name), f"example {name}")
+
+
+def parse_set_value(text: str) -> Any:
+    """A ``--set`` value: any TOML value (``80``, ``"x"``, ``[1, 2]``, ``true``); a bare word is a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_set_options(options: list[str]) -> dict[str, Any]:
+    out = {}
+    for opt in options:
+        if "=" not in opt:
+            raise CaseError("--set", opt, "must look like KEY=VALUE, e.g. train.speed=80")
+        key, _, value = opt.partition("=")
+        out[key.strip()] = parse_set_value(value.strip())
+    return out
+
+
+__all__ = ["Case", "load_case", "case_from_toml", "case_from_dict", "example_case", "example_text", "parse_set_options", "math", "copy"]

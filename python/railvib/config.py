@@ -1,0 +1,277 @@
+"""Typed, validated configuration: dataclass fields with units, checks and docs.
+
+Case files are TOML; :func:`from_dict` turns the parsed tables into frozen dataclasses and
+reports any problem as a :class:`~railvib.errors.CaseError` naming the dotted field path.
+Nothing from a case file is ever executed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Callable
+
+from .errors import ABSENT, CaseError
+
+Check = Callable[[Any], "str | None"]
+
+
+def param(default: Any = dataclasses.MISSING, *, unit: str = "", doc: str = "", check: Check | None = None) -> Any:
+    """A dataclass field with a unit, a description and an optional value check.
+
+    ``check(value)`` returns ``None`` when the value is allowed and otherwise a sentence
+    describing what is allowed.
+    """
+    meta = {"unit": unit, "doc": doc, "check": check}
+    if isinstance(default, (list, dict, set)):
+        raise TypeError("use tuples for sequence defaults")
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def positive(x: Any) -> str | None:
+    return None if _finite(x) and x > 0 else "must be a finite number > 0"
+
+
+def nonnegative(x: Any) -> str | None:
+    return None if _finite(x) and x >= 0 else "must be a finite number >= 0"
+
+
+def finite(x: Any) -> str | None:
+    return None if _finite(x) else "must be a finite number"
+
+
+def positive_int(x: Any) -> str | None:
+    return None if isinstance(x, int) and not isinstance(x, bool) and x >= 1 else "must be an integer >= 1"
+
+
+def nonnegative_int(x: Any) -> str | None:
+    return None if isinstance(x, int) and not isinstance(x, bool) and x >= 0 else "must be an integer >= 0"
+
+
+def interval(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> Check:
+    def check(x: Any) -> str | None:
+        ok = _finite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
+        return None if ok else f"must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+    return check
+
+
+def one_of(*choices: str) -> Check:
+    def check(x: Any) -> str | None:
+        return None if x in choices else "must be one of " + ", ".join(repr(c) for c in choices)
+
+    return check
+
+
+def each(check: Check) -> Check:
+    def check_all(xs: Any) -> str | None:
+        for i, x in enumerate(xs):
+            msg = check(x)
+            if msg:
+                return f"entry {i} ({x!r}) {msg}"
+        return None
+
+    return check_all
+
+
+# --------------------------------------------------------------------------- parsing
+
+_TYPE_NAMES = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
+
+
+def _is_dataclass_type(tp: Any) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def _union_args(tp: Any) -> tuple[Any, ...] | None:
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return typing.get_args(tp)
+    return None
+
+
+def _convert(tp: Any, value: Any, path: str) -> Any:
+    """Convert a parsed TOML value to the annotated type ``tp`` (no range checks here)."""
+    union = _union_args(tp)
+    if union is not None:
+        non_none = [a for a in union if a is not type(None)]
+        if value is None and type(None) in union:
+            return None
+        if all(_is_dataclass_type(a) for a in non_none):
+            return _convert_kind(non_none, value, path)
+        if len(non_none) == 1:
+            return _convert(non_none[0], value, path)
+        raise TypeError(f"unsupported union {tp}")
+    if _is_dataclass_type(tp):
+        if not isinstance(value, dict):
+            raise CaseError(path, value, "must be a table")
+        return from_dict(tp, value, path)
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise CaseError(path, value, "must be an array")
+        return tuple(_convert(args[0], v, f"{path}[{i}]") for i, v in enumerate(value))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise CaseError(path, value, "must be a number")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise CaseError(path, value, "must be an integer")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise CaseError(path, value, "must be true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise CaseError(path, value, "must be a string")
+        return value
+    raise TypeError(f"unsupported field type {tp}")
+
+
+def _convert_kind(options: list[type], value: Any, path: str) -> Any:
+    kinds = {cls.KIND: cls for cls in options}
+    if not isinstance(value, dict):
+        raise CaseError(path, value, "must be a table")
+    if "kind" not in value:
+        raise CaseError(f"{path}.kind", ABSENT, "is missing; allowed kinds: " + ", ".join(repr(k) for k in kinds))
+    kind = value["kind"]
+    if kind not in kinds:
+        raise CaseError(f"{path}.kind", kind, "must be one of " + ", ".join(repr(k) for k in kinds))
+    rest = {k: v for k, v in value.items() if k != "kind"}
+    return from_dict(kinds[kind], rest, path)
+
+
+def field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def from_dict(cls: type, data: dict, path: str = "") -> Any:
+    """Build dataclass ``cls`` from a TOML table, with errors naming ``path.field``."""
+    hints = field_types(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    prefix = f"{path}." if path else ""
+    for key in data:
+        if key not in fields:
+            allowed = ", ".join(sorted(fields))
+            raise CaseError(f"{prefix}{key}", data[key], f"is not a known key here; allowed keys: {allowed}")
+    kwargs = {}
+    for name, f in fields.items():
+        fpath = f"{prefix}{name}"
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                unit = f.metadata.get("unit", "")
+                doc = f.metadata.get("doc", "")
+                what = f" ({doc}{', ' if doc and unit else ''}{unit})" if (doc or unit) else ""
+                raise CaseError(fpath, ABSENT, f"is missing{what}")
+            continue
+        value = _convert(hints[name], data[name], fpath)
+        check = f.metadata.get("check")
+        if check is not None and value is not None:
+            msg = check(value)
+            if msg:
+                unit = f.metadata.get("unit")
+                raise CaseError(fpath, data[name], msg + (f" [{unit}]" if unit else ""))
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def check_fields(obj: Any, path: str = "") -> None:
+    """Run every field check of a dataclass tree (for objects built in Python)."""
+    prefix = f"{path}." if path else ""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        fpath = f"{prefix}{f.name}"
+        check = f.metadata.get("check")
+        if check is not None and value is not None:
+            msg = check(value)
+            if msg:
+                unit = f.metadata.get("unit")
+                raise CaseError(fpath, value, msg + (f" [{unit}]" if unit else ""))
+        if dataclasses.is_dataclass(value):
+            check_fields(value, fpath)
+        elif isinstance(value, tuple):
+            for i, v in enumerate(value):
+                if dataclasses.is_dataclass(v):
+                    check_fields(v, f"{fpath}[{i}]")
+
+
+def to_dict(obj: Any) -> dict:
+    """A TOML-ready dict of a dataclass tree (``None`` fields are left out)."""
+    out: dict[str, Any] = {}
+    kind = getattr(type(obj), "KIND", None)
+    if kind is not None:
+        out["kind"] = kind
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = [to_dict(v) if dataclasses.is_dataclass(v) else v for v in value]
+        else:
+            out[f.name] = value
+    return out
+
+
+def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
+    """Set dotted ``key`` (``train.vehicles[0].body_mass`` or ``train.vehicles.0.body_mass``)
+    in the case table ``data`` whose schema is ``cls``; unknown keys are a CaseError."""
+    parts: list[str] = []
+    for part in key.replace("]", "").replace("[", ".").split("."):
+        if part == "":
+            raise CaseError(f"--set {key}", value, "is not a valid dotted key")
+        parts.append(part)
+    node: Any = data
+    tp: Any = cls
+    walked: list[str] = []
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        walked.append(part)
+        here = ".".join(walked)
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise CaseError(f"--set {key}", value, f"index {part!r} in {here!r} is not an existing entry (0..{len(node) - 1})")
+            idx = int(part)
+            if last:
+                node[idx] = value
+                return
+            node = node[idx]
+            tp = _item_type(tp, node)
+            continue
+        if not _is_dataclass_type(tp):
+            raise CaseError(f"--set {key}", value, f"{'.'.join(walked[:-1])!r} has no sub-keys")
+        fields = {f.name for f in dataclasses.fields(tp)}
+        if part not in fields:
+            raise CaseError(f"--set {key}", value, f"{here!r} does not exist; keys here: {', '.join(sorted(fields))}")
+        sub_tp = field_types(tp)[part]
+        if last:
+            node[part] = value
+            return
+        if part not in node:
+            node[part] = {}
+        node = node[part]
+        tp = sub_tp
+        if typing.get_origin(tp) is tuple:
+            tp = typing.get_args(tp)[0]
+        else:
+            union = _union_args(tp)
+            if union is not None and type(None) in union:
+                tp = next(a for a in union if a is not type(None))
+
+
+def _item_type(tp: Any, item: Any) -> Any:
+    union = _union_args(tp)
+    if union is not None and isinstance(item, dict):
+        for a in union:
+            if getattr(a, "KIND", None) == item.get("kind"):
+                return a
+    return tp

@@ -1,0 +1,126 @@
+"""Results as xarray Datasets and NetCDF files (written atomically)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OutputError
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def result_to_dataset(result):
+    import xarray as xr
+
+    case = result.case
+    n_w = len(result.static_load)
+    wheelset = np.arange(1, n_w + 1)
+    coords = {
+        "time": ("time", result.time, {"units": "s", "long_name": "time"}),
+        "wheelset": ("wheelset", wheelset, {"long_name": "wheelset number, 1 = leading"}),
+        "section": ("section", result.sections, {"units": "m", "long_name": "position of a fixed track section"}),
+        "vehicle_dof": ("vehicle_dof", np.array(result.vehicle_dof_names, dtype=object if not result.vehicle_dof_names else str), {"long_name": "vehicle degree of freedom"}),
+        "field_time": ("field_time", result.field_time, {"units": "s", "long_name": "time of a whole-track snapshot"}),
+        "node": ("node", result.node_positions, {"units": "m", "long_name": "position of a beam node"}),
+    }
+    tw = ("time", "wheelset")
+    ts = ("time", "section")
+    data = {
+        "contact_force": (tw, result.contact_force, "N", "total force wheelset presses on the rail (static part included)"),
+        "contact_force_percent": (tw, result.contact_force_percent, "%", "contact force as a percentage of the static load"),
+        "static_load": (("wheelset",), result.static_load, "N", "static wheelset load Q_j"),
+        "wheelset_offset": (("wheelset",), result.wheelset_offset, "m", "distance behind the leading wheelset"),
+        "vehicle_of_wheelset": (("wheelset",), result.vehicle_of_wheelset, "1", "vehicle number, 1 = leading"),
+        "contact_stiffness": (("wheelset",), result.contact_stiffness, "N/m", "contact stiffness of the wheelset (two wheels)"),
+        "contact_damping": (("wheelset",), result.contact_damping, "N s/m", "contact damping of the wheelset (two wheels)"),
+        "wheelset_position": (tw, result.wheelset_position, "m", "position of the wheelset along the track"),
+        "wheelset_displacement": (tw, result.wheelset_displacement, "m", "wheelset bounce from static equilibrium, positive down"),
+        "wheelset_velocity": (tw, result.wheelset_velocity, "m/s", "wheelset bounce velocity"),
+        "wheelset_acceleration": (tw, result.wheelset_acceleration, "m/s^2", "wheelset bounce acceleration"),
+        "rail_displacement_under_wheel": (tw, result.rail_displacement_under_wheel, "m", "rail displacement at the wheel (moving observer)"),
+        "rail_velocity_under_wheel": (tw, result.rail_velocity_under_wheel, "m/s", "total rate dw/dt + v dw/dx of the rail under the wheel"),
+        "vehicle_displacement": (("time", "vehicle_dof"), result.vehicle_displacement, "m or rad", "vehicle DOFs from static equilibrium"),
+        "vehicle_acceleration": (("time", "vehicle_dof"), result.vehicle_acceleration, "m/s^2 or rad/s^2", "vehicle DOF accelerations"),
+        "track_displacement": (ts, result.track_displacement, "m", "track displacement at fixed sections"),
+        "track_velocity": (ts, result.track_velocity, "m/s", "track velocity at fixed sections"),
+        "track_acceleration": (ts, result.track_acceleration, "m/s^2", "track acceleration at fixed sections"),
+        "bending_moment": (ts, result.bending_moment, "N m", "track (all rails) bending moment -EJ w'' at fixed sections, sagging positive"),
+        "track_displacement_field": (("field_time", "node"), result.track_displacement_field, "m", "track displacement at every node"),
+        "bending_moment_field": (("field_time", "node"), result.bending_moment_field, "N m", "track bending moment at every node (mean of adjacent elements)"),
+    }
+    w_rail = case.track.rail.section_modulus
+    if w_rail is not None:
+        count = case.track.rail.count
+        data["rail_stress"] = (ts, result.bending_moment / count / w_rail, "Pa", "rail foot bending stress at fixed sections (tension positive)")
+        data["rail_stress_field"] = (("field_time", "node"), result.bending_moment_field / count / w_rail, "Pa", "rail foot bending stress at every node")
+    variables = {name: (dims, np.asarray(values), {"units": unit, "long_name": doc}) for name, (dims, values, unit, doc) in data.items()}
+    ds = xr.Dataset(variables, coords=coords)
+    ds.attrs.update(
+        {
+            "title": case.title or "railvib simulation",
+            "railvib_version": _version(),
+            "case": case.to_toml(),
+            "contact_law": case.contact.law,
+            "speed_m_per_s": case.train.speed,
+            "time_step_s": case.solver.time_step,
+            "n_steps": result.n_steps,
+            "n_dof": result.n_dof,
+            "newton_iterations": result.newton_iterations,
+            "solver_seconds": result.solver_seconds,
+            "conventions": "SI units; displacements positive downward; x along the track from the start of the deformable section",
+            "reference": "P. Lalewicz, D. Bryja (2021), Visco-elastic contact spring in numerical simulations of train-track system vibrations, DOI 10.35117/A_ENG_21_06_07_03",
+        }
+    )
+    return ds
+
+
+def check_writable(path: str | Path) -> Path:
+    """Fail early, with a clear error, if ``path`` cannot be written."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.exists() and p.is_dir():
+        raise OutputError(f"output path {str(p)!r} is a directory; give a file name such as result.nc")
+    if not parent.exists():
+        raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} is not writable")
+    return p
+
+
+def write_dataset(ds, path: str | Path) -> Path:
+    """Write a Dataset to NetCDF atomically: a temporary file in the same folder, then rename."""
+    p = check_writable(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp)
+        os.replace(tmp, p)
+    except Exception as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OutputError(f"could not write {str(p)!r}: {exc}") from exc
+    return p
+
+
+def write_result(result, path: str | Path) -> Path:
+    return write_dataset(result_to_dataset(result), path)
+
+
+def open_result(path: str | Path):
+    import xarray as xr
+
+    p = Path(path)
+    if not p.is_file():
+        raise OutputError(f"result file {str(p)!r} does not exist")
+    try:
+        return xr.load_dataset(p)
+    except Exception as exc:
+        raise OutputError(f"{str(p)!r} is not a readable railvib NetCDF result ({exc.__class__.__name__})") from None

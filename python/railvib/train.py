@@ -1,0 +1,105 @@
+"""A train: vehicles in a row, coupled only through the track, moving at constant speed."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import finite, nonnegative, param, positive
+from .errors import CaseError
+from .vehicle import Vehicle
+
+
+@dataclass(frozen=True)
+class Train:
+    """Vehicles listed from the front; each entry may repeat (``count``).
+
+    Wheelset ``j`` is at ``s_j(t) = start_position + speed * t - d_j`` with ``d_j`` its
+    distance behind the leading wheelset."""
+
+    speed: float = param(unit="m/s", doc="constant train speed v (toward +x)", check=nonnegative)
+    vehicles: tuple[Vehicle, ...] = param(doc="vehicles from the front of the train")
+    start_position: float = param(0.0, unit="m", doc="position of the leading wheelset at t = 0", check=finite)
+    gravity: float = param(9.81, unit="m/s^2", doc="acceleration of gravity g", check=positive)
+
+    def with_speed(self, speed: float) -> "Train":
+        """A copy of this train running at another speed."""
+        return dataclasses.replace(self, speed=speed)
+
+    def expanded(self) -> list[Vehicle]:
+        """One entry per vehicle (``count`` unrolled)."""
+        out: list[Vehicle] = []
+        for v in self.vehicles:
+            out.extend([v] * v.count)
+        return out
+
+    def validate(self, path: str = "train") -> None:
+        if not self.vehicles:
+            raise CaseError(f"{path}.vehicles", [], "must list at least one vehicle")
+        n_entries = len(self.vehicles)
+        for i, v in enumerate(self.vehicles):
+            followed = v.count > 1 or i < n_entries - 1
+            p = f"{path}.vehicles[{i}].pitch"
+            if followed and v.pitch is None:
+                raise CaseError(p, None, "is required when another vehicle follows (distance between first wheelsets of consecutive vehicles, m)")
+            if v.pitch is not None and followed and not v.pitch > v.extent:
+                raise CaseError(p, v.pitch, f"must exceed the vehicle's wheelset extent {v.extent:g} m so that vehicles do not overlap")
+
+    def layout(self) -> "TrainLayout":
+        """Wheelset offsets, DOF indices and static loads of the whole train."""
+        offsets, dofs, loads, masses, wheel_radii, vehicle_of = [], [], [], [], [], []
+        block_sizes, blocks = [], []
+        dof_names = []
+        lead = 0.0
+        dof0 = 0
+        for iv, veh in enumerate(self.expanded()):
+            q = veh.static_loads(self.gravity)
+            for k, (off, d) in enumerate(zip(veh.wheelset_offsets, veh.wheelset_dofs)):
+                offsets.append(lead + off)
+                dofs.append(-1 if d is None else dof0 + d)
+                loads.append(float(q[k]))
+                masses.append(veh.wheelset_masses()[k])
+                wheel_radii.append(getattr(veh, "wheel_radius", np.nan))
+                vehicle_of.append(iv + 1)
+            if veh.n_dof:
+                block_sizes.append(veh.n_dof)
+                blocks.append(veh.matrices())
+                dof_names.extend(f"vehicle_{iv + 1}.{n}" for n in veh.dof_names)
+            dof0 += veh.n_dof
+            lead += veh.pitch or 0.0
+        return TrainLayout(
+            offsets=np.array(offsets),
+            dofs=np.array(dofs, dtype=np.int64),
+            static_loads=np.array(loads),
+            wheelset_masses=np.array(masses),
+            wheel_radii=np.array(wheel_radii),
+            vehicle_of_wheelset=np.array(vehicle_of, dtype=np.int64),
+            block_sizes=np.array(block_sizes, dtype=np.int64),
+            blocks=blocks,
+            dof_names=dof_names,
+        )
+
+
+@dataclass(frozen=True)
+class TrainLayout:
+    """Plain arrays describing a train, one entry per wheelset (and per vehicle block)."""
+
+    offsets: np.ndarray
+    dofs: np.ndarray
+    static_loads: np.ndarray
+    wheelset_masses: np.ndarray
+    wheel_radii: np.ndarray
+    vehicle_of_wheelset: np.ndarray
+    block_sizes: np.ndarray
+    blocks: list
+    dof_names: list
+
+    @property
+    def n_wheelsets(self) -> int:
+        return len(self.offsets)
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.block_sizes.sum()) if len(self.block_sizes) else 0

@@ -1,0 +1,204 @@
+"""Vehicle models: the 10-DOF rail vehicle, a moving unsprung mass and a moving constant load.
+
+Every model gives its mass, damping and stiffness matrices about static equilibrium on rigid
+track, the DOF index and the offset (distance behind the vehicle's first wheelset) of each of
+its wheelsets, and the static wheelset loads from its own static equilibrium.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .config import nonnegative, param, positive, positive_int
+
+TEN_DOF_NAMES = (
+    "body_bounce",
+    "body_pitch",
+    "front_bogie_bounce",
+    "front_bogie_pitch",
+    "rear_bogie_bounce",
+    "rear_bogie_pitch",
+    "wheelset_1_bounce",
+    "wheelset_2_bounce",
+    "wheelset_3_bounce",
+    "wheelset_4_bounce",
+)
+
+
+@dataclass(frozen=True)
+class TenDofVehicle:
+    """Car body, two bogies and four wheelsets: bounce and pitch of body and bogies, bounce of
+    each wheelset (10 DOF). Pitch is positive nose-down (a point a distance ``a`` ahead of a
+    centre moves ``z + a * pitch``). Suspension values are per bogie (secondary) and per
+    wheelset (primary): both sides of the vehicle together."""
+
+    KIND: ClassVar[str] = "ten-dof"
+
+    body_mass: float = param(unit="kg", doc="car body mass Mc", check=positive)
+    body_pitch_inertia: float = param(unit="kg m^2", doc="car body pitch inertia Jc", check=positive)
+    bogie_mass: float = param(unit="kg", doc="bogie mass Mb", check=positive)
+    bogie_pitch_inertia: float = param(unit="kg m^2", doc="bogie pitch inertia Jb", check=positive)
+    wheelset_mass: float = param(unit="kg", doc="wheelset mass Mw", check=positive)
+    half_bogie_distance: float = param(unit="m", doc="lc: half the distance between bogie centres", check=positive)
+    half_wheelbase: float = param(unit="m", doc="lb: half the bogie wheelbase", check=positive)
+    secondary_stiffness: float = param(unit="N/m", doc="ks per bogie", check=positive)
+    secondary_damping: float = param(unit="N s/m", doc="cs per bogie", check=nonnegative)
+    primary_stiffness: float = param(unit="N/m", doc="kp per wheelset", check=positive)
+    primary_damping: float = param(unit="N s/m", doc="cp per wheelset", check=nonnegative)
+    wheel_radius: float = param(0.46, unit="m", doc="wheel rolling radius (Hertz contact)", check=positive)
+    count: int = param(1, doc="number of consecutive identical vehicles", check=positive_int)
+    pitch: float | None = param(
+        None, unit="m", doc="distance from this vehicle's first wheelset to the next vehicle's first wheelset", check=positive
+    )
+
+    n_dof: ClassVar[int] = 10
+    dof_names: ClassVar[tuple[str, ...]] = TEN_DOF_NAMES
+
+    @property
+    def wheelset_dofs(self) -> tuple[int, ...]:
+        return (6, 7, 8, 9)
+
+    @property
+    def wheelset_offsets(self) -> tuple[float, ...]:
+        lb, lc = self.half_wheelbase, self.half_bogie_distance
+        return (0.0, 2 * lb, 2 * lc, 2 * lc + 2 * lb)
+
+    @property
+    def extent(self) -> float:
+        """Distance from the first to the last wheelset [m]."""
+        return 2 * (self.half_bogie_distance + self.half_wheelbase)
+
+    def wheelset_masses(self) -> tuple[float, ...]:
+        return (self.wheelset_mass,) * 4
+
+    def _connections(self) -> list[tuple[np.ndarray, float, float]]:
+        """(connectivity vector, stiffness, damping) of each suspension element: the element's
+        elongation is ``a @ q``."""
+        lc, lb = self.half_bogie_distance, self.half_wheelbase
+        out = []
+        # secondary: bogie centre minus body point at +lc (front) / -lc (rear)
+        for bogie, arm in ((2, lc), (4, -lc)):
+            a = np.zeros(10)
+            a[bogie] = 1.0
+            a[0] = -1.0
+            a[1] = -arm
+            out.append((a, self.secondary_stiffness, self.secondary_damping))
+        # primary: wheelset minus bogie point at +lb (leading) / -lb (trailing)
+        for wheel, bogie, arm in ((6, 2, lb), (7, 2, -lb), (8, 4, lb), (9, 4, -lb)):
+            a = np.zeros(10)
+            a[wheel] = 1.0
+            a[bogie] = -1.0
+            a[bogie + 1] = -arm
+            out.append((a, self.primary_stiffness, self.primary_damping))
+        return out
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mass, damping and stiffness matrices (10 x 10)."""
+        mass = np.diag(
+            [
+                self.body_mass,
+                self.body_pitch_inertia,
+                self.bogie_mass,
+                self.bogie_pitch_inertia,
+                self.bogie_mass,
+                self.bogie_pitch_inertia,
+            ]
+            + [self.wheelset_mass] * 4
+        )
+        stiffness = np.zeros((10, 10))
+        damping = np.zeros((10, 10))
+        for a, k, c in self._connections():
+            stiffness += k * np.outer(a, a)
+            damping += c * np.outer(a, a)
+        return mass, damping, stiffness
+
+    def static_loads(self, gravity: float) -> np.ndarray:
+        """Wheelset loads Q_j [N] on rigid track from the vehicle's static equilibrium:
+        wheelsets held, gravity on every mass, reactions at the wheelsets."""
+        mass, _, stiffness = self.matrices()
+        weights = gravity * np.diag(mass).copy()
+        weights[[1, 3, 5]] = 0.0  # no gravity moment about the centres of mass
+        free = [0, 1, 2, 3, 4, 5]
+        held = list(self.wheelset_dofs)
+        u_free = np.linalg.solve(stiffness[np.ix_(free, free)], weights[free])
+        return weights[held] - stiffness[np.ix_(held, free)] @ u_free
+
+
+@dataclass(frozen=True)
+class MovingMass:
+    """An unsprung mass rolling on the rail through the contact spring (1 DOF)."""
+
+    KIND: ClassVar[str] = "moving-mass"
+
+    mass: float = param(unit="kg", doc="the moving mass", check=positive)
+    extra_load: float = param(0.0, unit="N", doc="constant downward force added to the weight", check=nonnegative)
+    wheel_radius: float = param(0.46, unit="m", doc="wheel radius (Hertz contact)", check=positive)
+    count: int = param(1, doc="number of consecutive identical masses", check=positive_int)
+    pitch: float | None = param(None, unit="m", doc="distance to the next vehicle's first wheelset", check=positive)
+
+    n_dof: ClassVar[int] = 1
+    dof_names: ClassVar[tuple[str, ...]] = ("bounce",)
+
+    @property
+    def wheelset_dofs(self) -> tuple[int, ...]:
+        return (0,)
+
+    @property
+    def wheelset_offsets(self) -> tuple[float, ...]:
+        return (0.0,)
+
+    @property
+    def extent(self) -> float:
+        return 0.0
+
+    def wheelset_masses(self) -> tuple[float, ...]:
+        return (self.mass,)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.array([[self.mass]]), np.zeros((1, 1)), np.zeros((1, 1))
+
+    def static_loads(self, gravity: float) -> np.ndarray:
+        return np.array([self.mass * gravity + self.extra_load])
+
+
+@dataclass(frozen=True)
+class MovingLoad:
+    """A constant vertical force moving along the rail (no DOF, no contact spring)."""
+
+    KIND: ClassVar[str] = "moving-load"
+
+    load: float = param(unit="N", doc="the constant downward force", check=positive)
+    count: int = param(1, doc="number of consecutive identical loads", check=positive_int)
+    pitch: float | None = param(None, unit="m", doc="distance to the next load", check=positive)
+
+    n_dof: ClassVar[int] = 0
+    dof_names: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def wheelset_dofs(self) -> tuple[int | None, ...]:
+        return (None,)
+
+    @property
+    def wheelset_offsets(self) -> tuple[float, ...]:
+        return (0.0,)
+
+    @property
+    def extent(self) -> float:
+        return 0.0
+
+    def wheelset_masses(self) -> tuple[float, ...]:
+        return (0.0,)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        z = np.zeros((0, 0))
+        return z, z, z
+
+    def static_loads(self, gravity: float) -> np.ndarray:
+        return np.array([self.load])
+
+
+Vehicle = TenDofVehicle | MovingMass | MovingLoad
+VEHICLE_KINDS = {cls.KIND: cls for cls in (TenDofVehicle, MovingMass, MovingLoad)}
