@@ -39,7 +39,7 @@ class FoundationSegment:
 
     start: float = param(unit="m", doc="start of the segment", check=nonnegative)
     end: float = param(unit="m", doc="end of the segment", check=positive)
-    stiffness: float = param(unit="N/m^2", doc="foundation stiffness per unit length k", check=positive)
+    stiffness: float = param(unit="N/m^2", doc="foundation stiffness per unit length k", check=nonnegative)
     damping: float = param(0.0, unit="N s/m^2", doc="foundation damping per unit length c", check=nonnegative)
 
 

@@ -1,0 +1,192 @@
+"""Command-line interface: ``railvib example | run | plot | study``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import CaseError, OutputError, RailvibError
+
+
+class _Progress:
+    """Stage progress on a terminal (stderr), silent otherwise."""
+
+    def __init__(self, total: int, desc: str):
+        self.bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, file=sys.stderr, leave=False, bar_format="{desc}: {n_fmt}/{total_fmt} {postfix}")
+
+    def step(self, what: str) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(what)
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _load(path: str, sets: list[str]):
+    from .case import load_case, parse_set_options
+
+    case = load_case(path)
+    overrides = parse_set_options(sets or [])
+    return case.with_overrides(overrides) if overrides else case
+
+
+def _summary(result) -> str:
+    pct = result.contact_force_percent
+    lines = [
+        f"{result.case.contact.law}, v = {result.case.train.speed:g} m/s: {result.n_steps} steps, "
+        f"{result.n_dof} DOF, solver {result.solver_seconds:.3f} s "
+        f"({1e6 * result.solver_seconds / max(result.n_steps, 1):.2f} us/step)",
+        f"contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
+        f"max {pct.max():.2f} (wheelset {pct.max(0).argmax() + 1})",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_example(args) -> int:
+    from .case import example_text
+    from .netcdf import check_writable
+
+    text = example_text(args.name)
+    out = check_writable(args.out)
+    try:
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise OutputError(f"could not write {str(out)!r}: {exc}") from None
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .netcdf import check_writable, write_result
+    from .simulate import simulate
+
+    progress = _Progress(3, "railvib run")
+    case = _load(args.case, args.set)
+    check_writable(args.out)
+    progress.step("case loaded; integrating")
+    result = simulate(case)
+    progress.step("writing result")
+    write_result(result, args.out)
+    progress.step("done")
+    progress.close()
+    print(_summary(result))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .netcdf import open_result
+    from .plots import plot_result
+
+    ds = open_result(args.result)
+    files = plot_result(ds, args.out)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def cmd_study(args) -> int:
+    from .case import example_case, parse_set_options
+    from .netcdf import write_result
+    from .plots import plot_comparison
+    from .simulate import simulate
+    from .study import STUDY_LAWS, STUDY_WHEELSETS, peak_table, rows_to_csv, rows_to_markdown, section_behind, stiffness_step_position
+
+    if args.name != "stiffness-step":
+        raise CaseError("study", args.name, "is not a known study; allowed: 'stiffness-step'")
+    case = _load(args.case, args.set) if args.case else example_case("stiffness-step")
+    if not args.case and args.set:
+        case = case.with_overrides(parse_set_options(args.set))
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {str(out)!r}: {exc}") from None
+    x_step = stiffness_step_position(case)
+    section = section_behind(case, x_step)
+    if section is None:
+        # record the first node past the step
+        section = x_step + case.track.element_length
+        case = case.with_overrides({"output.sections": list(case.output.sections) + [section]})
+    progress = _Progress(2 * len(STUDY_LAWS) + 1, "railvib study")
+    results, datasets = {}, {}
+    for law in STUDY_LAWS:
+        t0 = time.perf_counter()
+        res = simulate(case.with_contact_law(law))
+        progress.step(f"{law} simulated")
+        results[law] = res
+        path = write_result(res, out / f"{law}.nc")
+        datasets[law] = res.to_xarray()
+        progress.step(f"{law} written")
+        print(f"{law}: solver {res.solver_seconds:.3f} s, run {time.perf_counter() - t0:.3f} s -> {path}")
+    rows = peak_table(results, x_step, STUDY_WHEELSETS)
+    (out / "peaks.csv").write_text(rows_to_csv(rows), encoding="utf-8")
+    md = (
+        f"# Contact-force extremes after the stiffness step at x = {x_step:g} m\n\n"
+        f"Contact force in % of the static wheelset load (100 % = static): the three successive extremes "
+        f"(up before the step, down, up after it) as the wheelset crosses the step; positions are the "
+        f"wheelset's. v = {case.train.speed:g} m/s, "
+        f"dt = {case.solver.time_step:g} s.\n\n" + rows_to_markdown(rows)
+    )
+    (out / "peaks.md").write_text(md, encoding="utf-8")
+    files = plot_comparison(datasets, out, wheelsets=STUDY_WHEELSETS, section=section, x_step=x_step)
+    progress.step("figures written")
+    progress.close()
+    print(md)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="railvib", description="Vertical train-track vibrations (Lalewicz & Bryja 2021 model).")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    e = sub.add_parser("example", help="write a shipped example case file")
+    e.add_argument("name", help="example name: stiffness-step")
+    e.add_argument("--out", required=True, help="case file to write (TOML)")
+    e.set_defaults(func=cmd_example)
+
+    r = sub.add_parser("run", help="run one case")
+    r.add_argument("case", help="case file (TOML)")
+    r.add_argument("--out", required=True, help="result file (NetCDF)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case entry, e.g. train.speed=80 (repeatable)")
+    r.set_defaults(func=cmd_run)
+
+    pl = sub.add_parser("plot", help="plot a result file")
+    pl.add_argument("result", help="result file (NetCDF)")
+    pl.add_argument("--out", required=True, help="folder for the PNG figures")
+    pl.set_defaults(func=cmd_plot)
+
+    s = sub.add_parser("study", help="run a shipped study")
+    s.add_argument("name", help="study name: stiffness-step")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--case", help="case file to use instead of the shipped reference case")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case entry (repeatable)")
+    s.set_defaults(func=cmd_study)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except RailvibError as exc:
+        print(f"railvib: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("railvib: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""Figures from result Datasets (NetCDF files or ``Result.to_xarray()``). Matplotlib is
+imported lazily and drawn off-screen."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OutputError
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    try:
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+    except OSError as exc:
+        raise OutputError(f"could not write figure {str(path)!r}: {exc}") from None
+    finally:
+        _plt().close(fig)
+    return path
+
+
+def _outdir(out: str | Path) -> Path:
+    d = Path(out)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {str(d)!r}: {exc}") from None
+    return d
+
+
+def plot_result(ds, out: str | Path) -> list[Path]:
+    """Standard figures of one run: contact forces, wheelset and track response."""
+    plt = _plt()
+    d = _outdir(out)
+    files = []
+    t = ds["time"].values
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for ws in ds["wheelset"].values:
+        ax.plot(ds["wheelset_position"].sel(wheelset=ws), ds["contact_force_percent"].sel(wheelset=ws), lw=0.8, label=f"wheelset {ws}")
+    ax.set_xlabel("wheelset position x [m]")
+    ax.set_ylabel("contact force [% of static load]")
+    ax.set_title(f"Contact forces ({ds.attrs.get('contact_law', '')}, v = {ds.attrs.get('speed_m_per_s', '')} m/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=4)
+    files.append(_save(fig, d / "contact_force.png"))
+
+    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for ws in ds["wheelset"].values:
+        axs[0].plot(t, 1e3 * ds["wheelset_displacement"].sel(wheelset=ws), lw=0.8, label=f"{ws}")
+        axs[1].plot(t, ds["wheelset_acceleration"].sel(wheelset=ws), lw=0.6)
+    axs[0].set_ylabel("wheelset displacement [mm]")
+    axs[1].set_ylabel("wheelset acceleration [m/s²]")
+    axs[1].set_xlabel("time [s]")
+    axs[0].legend(fontsize=7, ncol=6, title="wheelset")
+    for a in axs:
+        a.grid(alpha=0.3)
+    files.append(_save(fig, d / "wheelsets.png"))
+
+    if ds.sizes.get("section", 0):
+        fig, axs = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        for x in ds["section"].values:
+            sel = dict(section=x)
+            axs[0].plot(t, 1e3 * ds["track_displacement"].sel(sel), lw=0.8, label=f"x = {x:g} m")
+            axs[1].plot(t, ds["track_acceleration"].sel(sel), lw=0.6)
+            axs[2].plot(t, 1e-3 * ds["bending_moment"].sel(sel), lw=0.8)
+        axs[0].set_ylabel("track displacement [mm]")
+        axs[1].set_ylabel("track acceleration [m/s²]")
+        axs[2].set_ylabel("bending moment [kN m]")
+        axs[2].set_xlabel("time [s]")
+        axs[0].legend(fontsize=8)
+        for a in axs:
+            a.grid(alpha=0.3)
+        files.append(_save(fig, d / "track_sections.png"))
+
+    if ds.sizes.get("field_time", 0) > 1:
+        fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        x = ds["node"].values
+        w = 1e3 * ds["track_displacement_field"].values
+        m = 1e-3 * ds["bending_moment_field"].values
+        axs[0].fill_between(x, w.min(0), w.max(0), alpha=0.4, label="envelope")
+        axs[0].plot(x, w[-1], lw=0.8, label=f"t = {ds['field_time'].values[-1]:.3f} s")
+        axs[1].fill_between(x, m.min(0), m.max(0), alpha=0.4)
+        axs[0].set_ylabel("track displacement [mm]")
+        axs[1].set_ylabel("bending moment [kN m]")
+        axs[1].set_xlabel("x [m]")
+        axs[0].legend(fontsize=8)
+        for a in axs:
+            a.grid(alpha=0.3)
+        files.append(_save(fig, d / "track_envelope.png"))
+    return files
+
+
+def plot_comparison(datasets: dict, out: str | Path, *, wheelsets=(1, 6), section: float | None = None, x_step: float | None = None) -> list[Path]:
+    """Study figures: one quantity per figure, the contact laws overlaid."""
+    plt = _plt()
+    d = _outdir(out)
+    files = []
+    styles = ["-", "--", ":", "-."]
+
+    for ws in wheelsets:
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        for (law, ds), ls in zip(datasets.items(), styles):
+            ax.plot(ds["wheelset_position"].sel(wheelset=ws), ds["contact_force_percent"].sel(wheelset=ws), ls, lw=0.9, label=law)
+        if x_step is not None:
+            ax.axvline(x_step, color="k", lw=0.6, alpha=0.5)
+        ax.set_xlabel(f"position of wheelset {ws} [m]")
+        ax.set_ylabel("contact force [% of static load]")
+        ax.set_title(f"Contact force of wheelset {ws}")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        files.append(_save(fig, d / f"contact_force_wheelset_{ws}.png"))
+
+    if section is not None:
+        for var, label, scale, name in (
+            ("track_displacement", "track displacement [mm]", 1e3, "track_displacement"),
+            ("track_acceleration", "track acceleration [m/s²]", 1.0, "track_acceleration"),
+        ):
+            fig, ax = plt.subplots(figsize=(9, 4.5))
+            for (law, ds), ls in zip(datasets.items(), styles):
+                ax.plot(ds["time"], scale * ds[var].sel(section=section), ls, lw=0.8, label=law)
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel(label)
+            ax.set_title(f"{label.split(' [')[0].capitalize()} at x = {section:g} m (just behind the step)")
+            ax.grid(alpha=0.3)
+            ax.legend()
+            files.append(_save(fig, d / f"{name}_x{section:g}.png"))
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for (law, ds), ls in zip(datasets.items(), styles):
+        ax.plot(ds["wheelset_position"].sel(wheelset=1), ds["wheelset_acceleration"].sel(wheelset=1), ls, lw=0.7, label=law)
+    if x_step is not None:
+        ax.axvline(x_step, color="k", lw=0.6, alpha=0.5)
+    ax.set_xlabel("position of wheelset 1 [m]")
+    ax.set_ylabel("acceleration [m/s²]")
+    ax.set_title("Wheelset 1 acceleration")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    files.append(_save(fig, d / "wheelset_1_acceleration.png"))
+    return files
+
+
+def plot_model_sketch(out: str | Path) -> Path:
+    """A schematic of the model (for the README)."""
+    plt = _plt()
+    from matplotlib.patches import Rectangle
+
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    ax.set_xlim(-2, 32)
+    ax.set_ylim(-2.6, 4.2)
+    ax.axis("off")
+    # track and foundation
+    ax.plot([-2, 32], [0, 0], "k", lw=3)
+    for x in np.arange(-1.5, 32, 1.0):
+        stiff = x >= 15
+        ax.plot([x, x], [0, -1.2], color="tab:red" if stiff else "tab:blue", lw=2.2 if stiff else 1.0)
+    ax.text(7, -1.8, "k1, c (soft)", ha="center", color="tab:blue")
+    ax.text(23, -1.8, "k2 > k1, c (stiff)", ha="center", color="tab:red")
+    ax.text(15, -2.4, "stiffness step", ha="center")
+    ax.text(-1.8, 0.2, "EJ, m, mu  (Euler-Bernoulli beam, both rails)", fontsize=8)
+    # a vehicle
+    cx, lc, lb = 13.0, 8.75 / 1.6, 1.25 / 1.2
+    ax.add_patch(Rectangle((cx - 8, 2.6), 16, 1.2, fc="0.85", ec="k"))
+    ax.text(cx, 3.2, "car body Mc, Jc", ha="center")
+    for bx in (cx - lc, cx + lc):
+        ax.add_patch(Rectangle((bx - 1.4, 1.4), 2.8, 0.5, fc="0.7", ec="k"))
+        ax.plot([bx, bx], [1.9, 2.6], "k--", lw=1)
+        ax.text(bx + 0.2, 2.15, "ks, cs", fontsize=7)
+        for wx in (bx - lb, bx + lb):
+            ax.add_patch(plt.Circle((wx, 0.45), 0.4, fc="0.5", ec="k"))
+            ax.plot([wx, wx], [0.85, 1.4], "k:", lw=1)
+            ax.plot([wx], [0.05], "v", color="tab:orange", ms=6)
+        ax.text(bx + 1.5, 1.55, "Mb, Jb", fontsize=7)
+    ax.text(cx + lc + 1.6, 0.9, "kp, cp", fontsize=7)
+    ax.text(cx + lc + 1.6, 0.2, "Hertz spring k_H (d_H)", fontsize=7, color="tab:orange")
+    ax.annotate("v", xy=(31, 3.2), xytext=(27, 3.2), arrowprops=dict(arrowstyle="->"))
+    d = Path(out)
+    d.parent.mkdir(parents=True, exist_ok=True)
+    return _save(fig, d)
