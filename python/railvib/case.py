@@ -71,8 +71,8 @@ class Case:
         for i, x in enumerate(self.output.sections):
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.sections[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
-        if self.train.start_position > 0:
-            raise CaseError("train.start_position", self.train.start_position, "must be <= 0: every wheelset starts on the rigid track before x = 0")
+        if self.solver.end_time is None and self.train.start_position >= self.track.length:
+            raise CaseError("train.start_position", self.train.start_position, f"must be before the track end {self.track.length:g} m when solver.end_time is not given")
         end = self.end_time
         if end / self.solver.time_step > 5e7:
             raise CaseError("solver.time_step", self.solver.time_step, f"gives {end / self.solver.time_step:.3g} steps; at most 5e7 allowed")

@@ -42,6 +42,8 @@ class Result:
     field_time: np.ndarray
     track_displacement_field: np.ndarray
     bending_moment_field: np.ndarray
+    track_state_displacement: np.ndarray  # (field_time, free track DOF): the full beam state
+    track_state_velocity: np.ndarray
     newton_iterations: int = 0
     newton_max_iterations: int = 0
     n_steps: int = 0

@@ -112,6 +112,7 @@ pub struct Histories {
     pub n_fields: usize,
     pub field_time: Vec<f64>,
     pub field_displacement: Vec<f64>,
+    pub field_velocity: Vec<f64>,
     /// Newton iterations summed over all steps, and the most in one step.
     pub newton_iterations: usize,
     pub newton_max_iterations: usize,
@@ -427,6 +428,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         n_fields,
         field_time: vec![0.0; n_fields],
         field_displacement: vec![0.0; n_fields * n_t],
+        field_velocity: vec![0.0; n_fields * n_t],
         newton_iterations: 0,
         newton_max_iterations: 0,
     };
@@ -472,6 +474,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     record(&mut h, 0, 0.0, &pos, &f_all, &u_t, &v_t, &a_t, &u_v, &v_v, &a_v);
     if n_fields > 0 {
         h.field_displacement[..n_t].copy_from_slice(&u_t);
+        h.field_velocity[..n_t].copy_from_slice(&v_t);
     }
 
     // workspaces
@@ -658,6 +661,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             let r = step / set.field_every;
             h.field_time[r] = t;
             h.field_displacement[r * n_t..(r + 1) * n_t].copy_from_slice(&u_t);
+            h.field_velocity[r * n_t..(r + 1) * n_t].copy_from_slice(&v_t);
         }
     }
     Ok(h)

@@ -184,6 +184,7 @@ fn simulate<'py>(
         ("section_curvature", h.section_curvature),
         ("field_time", h.field_time),
         ("field_displacement", h.field_displacement),
+        ("field_velocity", h.field_velocity),
     ] {
         out.set_item(name, PyArray1::from_vec(py, v))?;
     }
