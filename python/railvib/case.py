@@ -15,7 +15,7 @@ import tomli_w
 
 from .config import check_fields, from_dict, param, set_by_path, to_dict
 from .contact import Contact, get_law
-from .errors import CaseError
+from .errors import ABSENT, CaseError
 from .settings import Output, Solver
 from .track import Track
 from .train import Train
@@ -92,7 +92,7 @@ def case_from_toml(text: str, source: str = "<string>") -> Case:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise CaseError(source, None, f"is not valid TOML: {exc}") from None
+        raise CaseError(f"case file {source!r}", ABSENT, f"is not valid TOML: {exc}") from None
     return case_from_dict(data)
 
 
@@ -102,9 +102,9 @@ def load_case(path: str | Path) -> Case:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise CaseError(str(p), None, "no such case file") from None
+        raise CaseError(f"case file {str(p)!r}", ABSENT, "does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(str(p), None, f"cannot be read as a text file ({exc.__class__.__name__}: {exc})") from None
+        raise CaseError(f"case file {str(p)!r}", ABSENT, f"cannot be read as a UTF-8 text file ({exc.__class__.__name__})") from None
     return case_from_toml(text, str(p))
 
 

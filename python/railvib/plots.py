@@ -167,7 +167,7 @@ def plot_model_sketch(out: str | Path) -> Path:
     ax.text(7, -1.8, "k1, c (soft)", ha="center", color="tab:blue")
     ax.text(23, -1.8, "k2 > k1, c (stiff)", ha="center", color="tab:red")
     ax.text(15, -2.4, "stiffness step", ha="center")
-    ax.text(-1.8, 0.2, "EJ, m, mu  (Euler-Bernoulli beam, both rails)", fontsize=8)
+    ax.text(-1.8, 0.9, "EJ, m, mu\n(Euler-Bernoulli beam,\nboth rails)", fontsize=8)
     # a vehicle
     cx, lc, lb = 13.0, 8.75 / 1.6, 1.25 / 1.2
     ax.add_patch(Rectangle((cx - 8, 2.6), 16, 1.2, fc="0.85", ec="k"))

@@ -24,7 +24,7 @@ pub enum CoreError {
     Singular { matrix: String, row: usize },
     /// The response blew up.
     Diverged { step: usize, time: f64, reason: String },
-    /// The Newton iteration on the contact forces did not converge.
+    /// The Newton iteration on the contact forces did not converge (`wheel` is 0-based).
     NewtonFailed { step: usize, time: f64, wheel: usize, residual: f64 },
 }
 
@@ -47,7 +47,7 @@ impl std::fmt::Display for CoreError {
             }
             CoreError::NewtonFailed { step, time, wheel, residual } => write!(
                 f,
-                "the contact Newton iteration did not converge at step {step} (t = {time:.6} s), wheelset index {wheel}, residual {residual:e} N"
+                "the contact Newton iteration did not converge at step {step} (t = {time:.6} s), wheelset {}, residual {residual:e} N", wheel + 1
             ),
         }
     }

@@ -606,7 +606,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                     return Err(CoreError::Diverged {
                         step,
                         time: t,
-                        reason: format!("the contact Jacobian is singular at wheelset index {}", coupled[row]),
+                        reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1),
                     });
                 }
                 dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
@@ -630,7 +630,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             pos[j].spread(f[i], &mut rhs_t);
             rhs_v[wheels[j].dof.unwrap()] -= f[i];
             if !f[i].is_finite() || f[i].abs() > 1e6 * q_scale {
-                return Err(CoreError::Diverged { step, time: t, reason: format!("contact force of wheelset index {j} is {}", f[i]) });
+                return Err(CoreError::Diverged { step, time: t, reason: format!("the contact force of wheelset {} reached {:.4e} N", j + 1, f[i] + wheels[j].static_load) });
             }
         }
         chol.solve_in_place(&mut rhs_t);

@@ -1,0 +1,118 @@
+"""The command-line contract, the README commands and the shipped examples."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def railvib(*args, cwd, check=True):
+    proc = subprocess.run([sys.executable, "-m", "railvib", *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"railvib {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def fails_cleanly(proc, *fragments):
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for f in fragments:
+        assert f in proc.stderr, proc.stderr
+
+
+@pytest.fixture(scope="module")
+def case_file(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    railvib("example", "stiffness-step", "--out", "case.toml", cwd=d)
+    return d / "case.toml"
+
+
+def test_run_and_plot(case_file):
+    d = case_file.parent
+    proc = railvib("run", "case.toml", "--out", "r.nc", "--set", "train.speed=80", "--set", 'contact.law="linear-hertz-damped"', "--set", "solver.end_time=0.3", cwd=d)
+    assert "linear-hertz-damped" in proc.stdout
+    ds = xr.load_dataset(d / "r.nc")
+    for name in ("contact_force", "static_load", "wheelset_displacement", "wheelset_acceleration", "track_displacement", "track_velocity", "track_acceleration", "rail_displacement_under_wheel"):
+        assert name in ds and "units" in ds[name].attrs
+    assert ds["contact_force"].dims == ("time", "wheelset")
+    assert ds["track_displacement"].dims == ("time", "section")
+    assert ds["wheelset"].values[0] == 1
+    assert "railvib_version" in ds.attrs and "speed = 80.0" in ds.attrs["case"]
+    # the case stored in the result reproduces it
+    import railvib as rv
+
+    assert rv.case_from_toml(ds.attrs["case"]).train.speed == 80.0
+    proc = railvib("plot", "r.nc", "--out", "figs", cwd=d)
+    pngs = sorted(p.name for p in (d / "figs").glob("*.png"))
+    assert "contact_force.png" in pngs and len(pngs) >= 3
+
+
+def test_bad_input_from_the_command_line(case_file, tmp_path):
+    d = case_file.parent
+    fails_cleanly(railvib("run", "case.toml", "--out", "x.nc", "--set", "train.sped=3", cwd=d, check=False), "train.sped", "does not exist")
+    fails_cleanly(railvib("run", "case.toml", "--out", "x.nc", "--set", "contact.law=coulomb", cwd=d, check=False), "contact.law", "coulomb", "allowed")
+    fails_cleanly(railvib("run", "case.toml", "--out", "x.nc", "--set", "solver.time_step=-1", cwd=d, check=False), "solver.time_step", "> 0")
+    fails_cleanly(railvib("run", "case.toml", "--out", str(tmp_path / "no" / "such" / "x.nc"), cwd=d, check=False), "does not exist")
+    fails_cleanly(railvib("run", "missing.toml", "--out", "x.nc", cwd=d, check=False), "missing.toml", "does not exist")
+    fails_cleanly(railvib("plot", "missing.nc", "--out", "f", cwd=d, check=False), "missing.nc")
+    (d / "junk.nc").write_text("not netcdf")
+    fails_cleanly(railvib("plot", "junk.nc", "--out", "f", cwd=d, check=False), "not a readable")
+    fails_cleanly(railvib("example", "nope", "--out", "x.toml", cwd=d, check=False), "'nope'")
+    assert not (d / "x.nc").exists()
+
+
+def test_diverging_run_writes_no_result(case_file):
+    d = case_file.parent
+    proc = railvib("run", "case.toml", "--out", "div.nc", "--set", "solver.scheme=linear-acceleration", "--set", "solver.time_step=2e-3", cwd=d, check=False)
+    fails_cleanly(proc, "diverged")
+    assert not (d / "div.nc").exists()
+    assert not list(d.glob(".div.nc.*"))
+
+
+def test_result_write_is_atomic(tmp_path, reference_case, monkeypatch):
+    """A failure while writing leaves neither a partial file nor a temporary one."""
+    import railvib as rv
+    from railvib import netcdf
+
+    res = rv.simulate(reference_case.with_overrides({"solver.end_time": 0.01}))
+    target = tmp_path / "r.nc"
+    target.write_text("previous result")
+
+    def broken(self, path, *a, **k):
+        Path(path).write_bytes(b"CDF\x01 partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", broken)
+    with pytest.raises(rv.OutputError, match="disk full"):
+        netcdf.write_result(res, target)
+    assert target.read_text() == "previous result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc"]
+
+
+def readme_commands():
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```(?:bash|sh)\n(.*?)```", text, flags=re.S)
+    return [line.strip() for b in blocks for line in b.splitlines() if line.strip().startswith("railvib ")]
+
+
+def test_readme_railvib_commands_run(tmp_path):
+    cmds = readme_commands()
+    assert any(c.startswith("railvib study stiffness-step") for c in cmds)
+    for cmd in cmds:
+        args = cmd.split()[1:]
+        railvib(*args, cwd=tmp_path)
+    table = (tmp_path / "study" / "peaks.md").read_text()
+    assert "linear-hertz-damped" in table and "linear-hertz |" in table
+    assert len(list((tmp_path / "study").glob("*.png"))) >= 5
+
+
+def test_examples_run(tmp_path):
+    for script in sorted((ROOT / "examples").glob("*.py")):
+        proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+        assert proc.returncode == 0, f"{script.name}:\n{proc.stdout}\n{proc.stderr}"
