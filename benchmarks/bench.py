@@ -1,0 +1,132 @@
+"""railvib benchmark: solver cost per step and per DOF-step, scaling, peak memory, CLI time.
+
+    python benchmarks/bench.py [--quick] [--out benchmarks/results/bench.json]
+
+Every figure is the best of ``--repeat`` runs on one thread (the core is single-threaded).
+Peak memory is the peak resident set of a fresh process that runs one case with its
+default outputs. Scaling runs start with the whole train on the deformable track so that every
+step carries the full contact coupling, and run a fixed number of steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import railvib
+
+HERE = Path(__file__).resolve().parent
+
+
+def best_solver_time(case, repeat):
+    best = None
+    for _ in range(repeat):
+        res = railvib.simulate(case)
+        best = res.solver_seconds if best is None else min(best, res.solver_seconds)
+    return best, res
+
+
+def row(label, case, repeat):
+    t, res = best_solver_time(case, repeat)
+    n_w = res.contact_force.shape[1]
+    return {
+        "case": label,
+        "law": case.contact.law,
+        "n_dof": res.n_dof,
+        "n_wheelsets": n_w,
+        "n_steps": res.n_steps,
+        "solver_s": t,
+        "us_per_step": 1e6 * t / res.n_steps,
+        "us_per_dof_step": 1e6 * t / res.n_steps / res.n_dof,
+        "newton_iterations_per_step": res.newton_iterations / res.n_steps,
+    }
+
+
+def peak_memory_mb(law):
+    code = (
+        "import resource, railvib\n"
+        f"r = railvib.simulate(railvib.example_case().with_contact_law({law!r}))\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def cli_seconds():
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([sys.executable, "-m", "railvib", "example", "stiffness-step", "--out", "c.toml"], cwd=d, check=True, capture_output=True)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "railvib", "run", "c.toml", "--out", "r.nc"], cwd=d, check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+
+def full_train_case(base, *, length, vehicles, element_length, dt, steps):
+    veh = base.train.vehicles[0]
+    import dataclasses
+
+    train = dataclasses.replace(base.train, vehicles=(dataclasses.replace(veh, count=vehicles),))
+    extent = (vehicles - 1) * veh.pitch + veh.extent
+    if extent + 2 > length:
+        raise ValueError(f"train of {vehicles} vehicles does not fit on {length} m")
+    train = dataclasses.replace(train, start_position=extent + 1.0)
+    track = base.track.with_foundation(*[dataclasses.replace(s, start=s.start * length / base.track.length, end=s.end * length / base.track.length) for s in base.track.foundation])
+    track = dataclasses.replace(track, length=length, element_length=element_length)
+    case = dataclasses.replace(base, track=track, train=train)
+    return case.with_overrides({"solver.time_step": dt, "solver.end_time": steps * dt, "output.sections": [length / 2], "output.field_every": 0})
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=4000, help="steps of each scaling run")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (a smoke run)")
+    ap.add_argument("--out", default=str(HERE / "results" / "bench.json"))
+    args = ap.parse_args()
+    if args.quick:
+        args.repeat, args.steps = 1, 500
+
+    base = railvib.example_case()
+    rows = []
+    for law in sorted(railvib.CONTACT_LAWS):
+        rows.append(row("reference", base.with_contact_law(law), args.repeat))
+    scaling = []
+    for length in (100.0, 400.0, 1600.0):
+        scaling.append(("track length", f"{length:g} m", full_train_case(base, length=length, vehicles=3, element_length=0.5, dt=1e-4, steps=args.steps)))
+    for n in (1, 3, 8, 16):
+        scaling.append(("vehicles", f"{n}", full_train_case(base, length=420.0, vehicles=n, element_length=0.5, dt=1e-4, steps=args.steps)))
+    for el in (0.5, 0.25):
+        scaling.append(("element length", f"{el:g} m", full_train_case(base, length=100.0, vehicles=3, element_length=el, dt=1e-4, steps=args.steps)))
+    for dt in (1e-4, 5e-5):
+        scaling.append(("time step", f"{dt:g} s", full_train_case(base, length=100.0, vehicles=3, element_length=0.5, dt=dt, steps=args.steps)))
+    for group, label, case in scaling:
+        r = row(f"{group}: {label}", case, args.repeat)
+        r["group"] = group
+        rows.append(r)
+
+    memory = {law: peak_memory_mb(law) for law in sorted(railvib.CONTACT_LAWS)}
+    cli = cli_seconds()
+
+    print(f"railvib {railvib.__version__} on {platform.processor() or platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} CPUs")
+    head = f"{'case':28s} {'law':20s} {'DOF':>6s} {'wheels':>6s} {'steps':>6s} {'solver s':>9s} {'us/step':>9s} {'us/DOF-step':>12s}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['case']:28s} {r['law']:20s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f}")
+    for law, mb in memory.items():
+        print(f"peak memory, reference case, {law}: {mb:.0f} MB")
+    print(f"whole CLI run of the reference case (railvib run, incl. start-up and NetCDF): {cli:.2f} s")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"rows": rows, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
