@@ -86,6 +86,118 @@ pub fn matvec2(a: &SymBand, x: &[f64], b: &SymBand, z: &[f64], y: &mut [f64]) {
     }
 }
 
+/// A banded matrix stored by full rows: row `i` holds `A[i, i-p..=i+p]` in `2p + 1` slots
+/// (slots outside the matrix are zero). Used for the right-hand-side products of the time loop.
+#[derive(Clone, Debug)]
+pub struct FullBand {
+    pub n: usize,
+    pub p: usize,
+    pub data: Vec<f64>,
+}
+
+impl FullBand {
+    pub fn from_sym(a: &SymBand) -> Self {
+        let (n, p) = (a.n, a.p);
+        let w = 2 * p + 1;
+        let mut data = vec![0.0; n * w];
+        for i in 0..n {
+            for k in 0..w {
+                let j = i as isize + k as isize - p as isize;
+                if j >= 0 && (j as usize) < n {
+                    data[i * w + k] = a.get(i, j as usize);
+                }
+            }
+        }
+        FullBand { n, p, data }
+    }
+}
+
+/// `y = A x + B z` for two full-row banded matrices of the same shape.
+pub fn matvec2_full(a: &FullBand, x: &[f64], b: &FullBand, z: &[f64], y: &mut [f64]) {
+    if a.p == 3 {
+        matvec2_fixed::<3, 7>(a, x, b, z, y)
+    } else {
+        let (n, p) = (a.n, a.p);
+        let w = 2 * p + 1;
+        for i in 0..n {
+            let mut acc = 0.0;
+            for k in 0..w {
+                let j = i as isize + k as isize - p as isize;
+                if j >= 0 && (j as usize) < n {
+                    acc += a.data[i * w + k] * x[j as usize] + b.data[i * w + k] * z[j as usize];
+                }
+            }
+            y[i] = acc;
+        }
+    }
+}
+
+fn matvec2_fixed<const P: usize, const W: usize>(a: &FullBand, x: &[f64], b: &FullBand, z: &[f64], y: &mut [f64]) {
+    let n = a.n;
+    let edge = |i: usize, y: &mut [f64]| {
+        let mut acc = 0.0;
+        for k in 0..W {
+            let j = i as isize + k as isize - P as isize;
+            if j >= 0 && (j as usize) < n {
+                acc += a.data[i * W + k] * x[j as usize] + b.data[i * W + k] * z[j as usize];
+            }
+        }
+        y[i] = acc;
+    };
+    if n < 2 * P + 1 {
+        for i in 0..n {
+            edge(i, y);
+        }
+        return;
+    }
+    for i in 0..P {
+        edge(i, y);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports FMA, checked just above.
+            unsafe { band_rows_fma::<P, W>(&a.data, x, &b.data, z, y, P, n - P) };
+        } else {
+            band_rows::<P, W>(&a.data, x, &b.data, z, y, P, n - P);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    band_rows::<P, W>(&a.data, x, &b.data, z, y, P, n - P);
+    for i in n - P..n {
+        edge(i, y);
+    }
+}
+
+macro_rules! band_rows_body {
+    ($a:expr, $x:expr, $b:expr, $z:expr, $y:expr, $from:expr, $to:expr, $fma:expr) => {{
+        let fma = $fma;
+        for i in $from..$to {
+            let ra: &[f64; W] = $a[i * W..i * W + W].try_into().unwrap();
+            let rb: &[f64; W] = $b[i * W..i * W + W].try_into().unwrap();
+            let xs: &[f64; W] = $x[i - P..i - P + W].try_into().unwrap();
+            let zs: &[f64; W] = $z[i - P..i - P + W].try_into().unwrap();
+            // two independent accumulators shorten the dependency chain
+            let (mut s0, mut s1) = (0.0f64, 0.0f64);
+            for k in 0..W {
+                s0 = fma(ra[k], xs[k], s0);
+                s1 = fma(rb[k], zs[k], s1);
+            }
+            $y[i] = s0 + s1;
+        }
+    }};
+}
+
+fn band_rows<const P: usize, const W: usize>(a: &[f64], x: &[f64], b: &[f64], z: &[f64], y: &mut [f64], from: usize, to: usize) {
+    band_rows_body!(a, x, b, z, y, from, to, |p: f64, q: f64, r: f64| p * q + r)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn band_rows_fma<const P: usize, const W: usize>(a: &[f64], x: &[f64], b: &[f64], z: &[f64], y: &mut [f64], from: usize, to: usize) {
+    band_rows_body!(a, x, b, z, y, from, to, |p: f64, q: f64, r: f64| p.mul_add(q, r))
+}
+
 /// Cholesky factor `A = L L^T` of a symmetric positive definite banded matrix.
 #[derive(Clone, Debug)]
 pub struct BandCholesky {
@@ -93,6 +205,12 @@ pub struct BandCholesky {
     p: usize,
     /// Lower band of L, same layout as `SymBand`; the diagonal slot holds 1/L[i,i].
     l: Vec<f64>,
+    /// The band of L^T by rows: `lt[i*(p+1) + k] = L[i+1+k, i]` for k < p, the last slot 1/L[i,i].
+    lt: Vec<f64>,
+    /// Both bands with every row divided by its diagonal (forward `[L[i,i-3..i]/L[i,i], 1/L[i,i]]`,
+    /// backward likewise), so that each substitution row is one dependent multiply-add.
+    fwd: Vec<f64>,
+    bwd: Vec<f64>,
 }
 
 impl BandCholesky {
@@ -118,7 +236,26 @@ impl BandCholesky {
                 }
             }
         }
-        Ok(BandCholesky { n, p, l })
+        let mut lt = vec![0.0; n * w];
+        for i in 0..n {
+            for k in 0..p {
+                let r = i + 1 + k;
+                if r < n {
+                    lt[i * w + k] = l[r * w + (i + p - r)];
+                }
+            }
+            lt[i * w + p] = l[i * w + p];
+        }
+        let mut fwd = l.clone();
+        let mut bwd = lt.clone();
+        for i in 0..n {
+            let d = l[i * w + p];
+            for k in 0..p {
+                fwd[i * w + k] *= d;
+                bwd[i * w + k] *= d;
+            }
+        }
+        Ok(BandCholesky { n, p, l, lt, fwd, bwd })
     }
 
     pub fn n(&self) -> usize {
@@ -127,6 +264,29 @@ impl BandCholesky {
 
     /// Solve `A x = b` in place.
     pub fn solve_in_place(&self, x: &mut [f64]) {
+        if self.p == 3 {
+            self.solve_p3(x);
+        } else {
+            self.solve_generic(x);
+        }
+    }
+
+    /// Half-bandwidth 3 (Hermite beam elements): the last three unknowns are kept in
+    /// registers and the rows are pre-divided by their diagonal, so that each row costs one
+    /// dependent multiply-add (fused where the CPU has FMA).
+    fn solve_p3(&self, x: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports FMA, checked just above.
+                unsafe { solve_p3_fma(&self.fwd, &self.bwd, x) };
+                return;
+            }
+        }
+        solve_p3_plain(&self.fwd, &self.bwd, x);
+    }
+
+    fn solve_generic(&self, x: &mut [f64]) {
         let (n, p) = (self.n, self.p);
         let w = p + 1;
         // forward: L z = b
@@ -150,6 +310,44 @@ impl BandCholesky {
             }
         }
     }
+}
+
+macro_rules! solve_p3_body {
+    ($fwd:expr, $bwd:expr, $x:expr, $fma:expr) => {{
+        let (fwd, bwd, x) = ($fwd, $bwd, $x);
+        let n = x.len();
+        let fma = $fma;
+        let (mut x1, mut x2, mut x3) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..n {
+            let r: &[f64; 4] = fwd[i * 4..i * 4 + 4].try_into().unwrap();
+            let t = fma(-r[1], x2, fma(-r[0], x3, x[i] * r[3]));
+            let xi = fma(-r[2], x1, t);
+            x[i] = xi;
+            x3 = x2;
+            x2 = x1;
+            x1 = xi;
+        }
+        let (mut y1, mut y2, mut y3) = (0.0f64, 0.0f64, 0.0f64);
+        for i in (0..n).rev() {
+            let r: &[f64; 4] = bwd[i * 4..i * 4 + 4].try_into().unwrap();
+            let t = fma(-r[1], y2, fma(-r[2], y3, x[i] * r[3]));
+            let xi = fma(-r[0], y1, t);
+            x[i] = xi;
+            y3 = y2;
+            y2 = y1;
+            y1 = xi;
+        }
+    }};
+}
+
+fn solve_p3_plain(fwd: &[f64], bwd: &[f64], x: &mut [f64]) {
+    solve_p3_body!(fwd, bwd, x, |a: f64, b: f64, c: f64| a * b + c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn solve_p3_fma(fwd: &[f64], bwd: &[f64], x: &mut [f64]) {
+    solve_p3_body!(fwd, bwd, x, |a: f64, b: f64, c: f64| a.mul_add(b, c))
 }
 
 #[cfg(test)]
@@ -198,6 +396,34 @@ mod tests {
         matvec2(&a, &x, &a, &z, &mut y2);
         for i in 0..10 {
             assert!((y2[i] + y[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn full_band_product_and_p3_solve_agree_with_generic_code() {
+        let a = spd(30, 3);
+        let b = a.add_scaled(0.5, &spd(30, 3));
+        let x: Vec<f64> = (0..30).map(|i| (i as f64).cos()).collect();
+        let z: Vec<f64> = (0..30).map(|i| (i as f64 * 0.3).sin()).collect();
+        let mut y1 = vec![0.0; 30];
+        let mut y2 = vec![0.0; 30];
+        matvec2(&a, &x, &b, &z, &mut y1);
+        matvec2_full(&FullBand::from_sym(&a), &x, &FullBand::from_sym(&b), &z, &mut y2);
+        for i in 0..30 {
+            assert!((y1[i] - y2[i]).abs() < 1e-13);
+        }
+        let f = BandCholesky::factor(&a, "a").unwrap();
+        let mut s1 = y1.clone();
+        let mut s2 = y1.clone();
+        f.solve_p3(&mut s1);
+        f.solve_generic(&mut s2);
+        let mut s3 = y1.clone();
+        solve_p3_plain(&f.fwd, &f.bwd, &mut s3);
+        for i in 0..30 {
+            assert!((s1[i] - s3[i]).abs() < 1e-14);
+        }
+        for i in 0..30 {
+            assert!((s1[i] - s2[i]).abs() < 1e-14);
         }
     }
 

@@ -6,6 +6,7 @@
 pub mod banded;
 pub mod contact;
 pub mod dense;
+pub mod kernels;
 pub mod newmark;
 pub mod shape;
 pub mod stepper;

@@ -18,6 +18,7 @@
 //! `dW/dt = dw/dt + v dw/dx`, so the visco-elastic law gives non-symmetric coupling.
 
 use crate::banded::{matvec2, BandCholesky, SymBand};
+use crate::kernels::{matvec2_dia, newmark_update, Diagonals, UpdateCoefficients};
 use crate::contact::ContactLaw;
 use crate::dense;
 use crate::newmark::Newmark;
@@ -477,17 +478,46 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         h.field_velocity[..n_t].copy_from_slice(&v_t);
     }
 
-    // workspaces
+    // node-to-DOF map and the cache of inverse columns
+    let n_nodes = track.n_elements + 1;
+    let mut node_dofs = vec![[-1i64; 2]; n_nodes];
+    for e in 0..track.n_elements {
+        node_dofs[e] = [track.element_dofs[4 * e], track.element_dofs[4 * e + 1]];
+        node_dofs[e + 1] = [track.element_dofs[4 * e + 2], track.element_dofs[4 * e + 3]];
+    }
+    let mut cache = ColumnCache::new(node_dofs, track.element_length);
+
+    // coupled wheels sorted by offset (front first), their constant vehicle couplings
+    let mut coupled = coupled;
+    coupled.sort_by(|&a, &b| wheels[a].offset.partial_cmp(&wheels[b].offset).unwrap());
+    let mut f = vec![0.0; m];
+    for (i, &j) in coupled.iter().enumerate() {
+        f[i] = f_all[j];
+    }
+    let offsets: Vec<f64> = coupled.iter().map(|&j| wheels[j].offset).collect();
+    let mut vv = vec![0.0; m * m];
+    let mut block_lo = vec![usize::MAX; m];
+    let mut block_hi = vec![0usize; m];
+    for i in 0..m {
+        let qi = wheels[coupled[i]].dof.unwrap();
+        for j in 0..m {
+            let qj = wheels[coupled[j]].dof.unwrap();
+            vv[i * m + j] = a_v_inv.get(qi, qj);
+            if a_v_inv.block_of[qi] == a_v_inv.block_of[qj] {
+                block_lo[i] = block_lo[i].min(j);
+                block_hi[i] = block_hi[i].max(j);
+            }
+        }
+    }
+    let fast_path = all_linear;
+
+    // workspaces, allocated once
     let mut hacc_t = vec![0.0; n_t];
     let mut hvel_t = vec![0.0; n_t];
     let mut hacc_v = vec![0.0; n_v];
     let mut hvel_v = vec![0.0; n_v];
-    let mut rhs_t = vec![0.0; n_t];
-    let mut y_t = vec![0.0; n_t];
     let mut rhs_v = vec![0.0; n_v];
     let mut y_v = vec![0.0; n_v];
-    let mut cols = vec![vec![0.0; 4 * n_t]; m]; // columns of A_track^{-1} at the wheel's element DOFs
-    let mut cached: Vec<Option<usize>> = vec![None; m];
     let mut g0 = vec![0.0; m];
     let mut gd0 = vec![0.0; m];
     let mut gm = vec![0.0; m * m];
@@ -496,151 +526,192 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let mut res = vec![0.0; m];
     let mut piv = vec![0usize; m];
     let mut work = vec![0.0; m];
-    let mut col = vec![0.0; n_t];
+    let mut col_work = vec![0.0; n_t];
+    let mut j_lo = vec![0usize; m];
+    let mut j_hi = vec![0usize; m];
+    let mut fill_band = 0usize;
+    let mass_dia = Diagonals::from_sym(&track.mass);
+    let damp_dia = Diagonals::from_sym(&track.damping);
+    let coef = UpdateCoefficients { a0: nm.a0, a1: nm.a1, a2: nm.a2, a3: nm.a3, a4: nm.a4, a5: nm.a5 };
+    for i in 0..n_t {
+        let (ha, hv) = nm.history(u_t[i], v_t[i], a_t[i]);
+        hacc_t[i] = ha;
+        hvel_t[i] = hv;
+    }
 
     for step in 1..=set.n_steps {
         let t = step as f64 * nm.dt;
         place(t, &mut pos);
-        // refresh cached inverse columns when a coupled wheel enters a new element
-        for (i, &j) in coupled.iter().enumerate() {
+        for &j in &coupled {
             let p = &pos[j];
-            if p.on_track && cached[i] != Some(p.element) {
-                for k in 0..4 {
-                    let d = p.dofs[k];
-                    if d >= 0 {
-                        col.iter_mut().for_each(|c| *c = 0.0);
-                        col[d as usize] = 1.0;
-                        chol.solve_in_place(&mut col);
-                        for r in 0..n_t {
-                            cols[i][r * 4 + k] = col[r];
-                        }
-                    } else {
-                        for r in 0..n_t {
-                            cols[i][r * 4 + k] = 0.0;
-                        }
-                    }
-                }
-                cached[i] = Some(p.element);
+            if p.on_track {
+                cache.ensure(p.element, &chol, &mut col_work);
+                cache.ensure(p.element + 1, &chol, &mut col_work);
             }
         }
-        // Newmark history terms and right-hand sides
-        for i in 0..n_t {
-            let (ha, hv) = nm.history(u_t[i], v_t[i], a_t[i]);
-            hacc_t[i] = ha;
-            hvel_t[i] = hv;
-        }
+        // Newmark history terms (the track's were formed at the end of the previous step)
         for i in 0..n_v {
             let (ha, hv) = nm.history(u_v[i], v_v[i], a_v[i]);
             hacc_v[i] = ha;
             hvel_v[i] = hv;
         }
-        matvec2(&track.mass, &hacc_t, &track.damping, &hvel_t, &mut rhs_t);
-        rhs_t.iter_mut().for_each(|x| *x = -*x);
+        // u_t becomes the right-hand side, then y = A^{-1} rhs
+        matvec2_dia(&mass_dia, &hacc_t, &damp_dia, &hvel_t, &mut u_t);
+        u_t.iter_mut().for_each(|x| *x = -*x);
         for (j, w) in wheels.iter().enumerate() {
-            pos[j].spread(w.static_load, &mut rhs_t);
+            pos[j].spread(w.static_load, &mut u_t);
         }
         rhs_v.iter_mut().for_each(|x| *x = 0.0);
         m_v.matvec2_add(&hacc_v, &c_v, &hvel_v, &mut rhs_v);
         rhs_v.iter_mut().for_each(|x| *x = -*x);
-        y_t.copy_from_slice(&rhs_t);
-        chol.solve_in_place(&mut y_t);
+        chol.solve_in_place(&mut u_t);
         a_v_inv.matvec(&rhs_v, &mut y_v);
 
+        // which pairs of wheels interact this step (banded in front-to-back order)
+        let reach = cache.radius + 2.0 * track.element_length;
+        let mut band = 0usize;
+        for i in 0..m {
+            let mut lo = i;
+            while lo > 0 && (offsets[i] - offsets[lo - 1]).abs() <= reach {
+                lo -= 1;
+            }
+            let mut hi = i;
+            while hi + 1 < m && (offsets[hi + 1] - offsets[i]).abs() <= reach {
+                hi += 1;
+            }
+            j_lo[i] = lo.min(block_lo[i]);
+            j_hi[i] = hi.max(block_hi[i]);
+            band = band.max(i - j_lo[i]).max(j_hi[i] - i);
+        }
+        fill_band = fill_band.max(band);
+
         // contact kinematics, affine in the contact forces
-        for (i, &ji) in coupled.iter().enumerate() {
+        for i in 0..m {
+            let ji = coupled[i];
             let pi = &pos[ji];
             let qi = wheels[ji].dof.unwrap();
-            let (wy, dwy, _) = pi.interpolate(&y_t);
+            let (wy, dwy, _) = pi.interpolate(&u_t);
             let (whv, _, _) = pi.interpolate(&hvel_t);
             g0[i] = y_v[qi] - wy;
             gd0[i] = nm.a1 * g0[i] + (hvel_v[qi] - whv) - v * dwy;
-            for (jj, &jw) in coupled.iter().enumerate() {
-                let pj = &pos[jw];
-                let qj = wheels[jw].dof.unwrap();
+            for jj in j_lo[i]..=j_hi[i] {
+                let pj = &pos[coupled[jj]];
                 let (mut x, mut dx) = (0.0, 0.0);
                 if pi.on_track && pj.on_track {
-                    let cj = &cols[jj];
-                    for a in 0..4 {
-                        let d = pi.dofs[a];
-                        if d < 0 {
+                    for b in 0..4 {
+                        let nb = pj.shape.n[b];
+                        if nb == 0.0 {
                             continue;
                         }
-                        let row = &cj[d as usize * 4..d as usize * 4 + 4];
-                        let rn = row[0] * pj.shape.n[0] + row[1] * pj.shape.n[1] + row[2] * pj.shape.n[2] + row[3] * pj.shape.n[3];
-                        x += pi.shape.n[a] * rn;
-                        dx += pi.shape.dn[a] * rn;
+                        let nc = cache.get(pj.element + b / 2);
+                        let colv = &nc.cols[b % 2];
+                        if colv.is_empty() {
+                            continue;
+                        }
+                        let (mut cn, mut cdn) = (0.0, 0.0);
+                        for a in 0..4 {
+                            let d = pi.dofs[a];
+                            if d < 0 {
+                                continue;
+                            }
+                            let r = d as usize;
+                            if r >= nc.lo && r < nc.lo + colv.len() {
+                                let val = colv[r - nc.lo];
+                                cn += pi.shape.n[a] * val;
+                                cdn += pi.shape.dn[a] * val;
+                            }
+                        }
+                        x += cn * nb;
+                        dx += cdn * nb;
                     }
                 }
-                let gij = -x - a_v_inv.get(qi, qj);
+                let gij = -x - vv[i * m + jj];
                 gm[i * m + jj] = gij;
                 hm[i * m + jj] = nm.a1 * gij - v * dx;
             }
         }
 
-        // Newton iteration on the contact forces
+        // Newton iteration on the contact forces (one exact step for the linear laws)
         let mut iters = 0;
         loop {
             iters += 1;
             let mut res_max: f64 = 0.0;
-            for (i, &ji) in coupled.iter().enumerate() {
+            for i in 0..m {
+                let row_lo = i.saturating_sub(fill_band);
+                let row_hi = (i + fill_band).min(m.saturating_sub(1));
+                jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
                 let mut g = g0[i];
                 let mut gd = gd0[i];
-                for jj in 0..m {
+                for jj in j_lo[i]..=j_hi[i] {
                     g += gm[i * m + jj] * f[jj];
                     gd += hm[i * m + jj] * f[jj];
                 }
-                let e = wheels[ji].law.eval(g, gd);
+                let e = wheels[coupled[i]].law.eval(g, gd);
                 res[i] = -(f[i] - e.force);
                 res_max = res_max.max(res[i].abs());
-                for jj in 0..m {
+                for jj in j_lo[i]..=j_hi[i] {
                     jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
                 }
                 jac[i * m + i] += 1.0;
             }
-            if !all_linear && res_max <= set.newton_tol * q_scale {
+            if !fast_path && res_max <= set.newton_tol * q_scale {
                 iters -= 1;
                 break;
             }
             if m > 0 {
-                if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
-                    return Err(CoreError::Diverged {
-                        step,
-                        time: t,
-                        reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1),
-                    });
+                if !banded_lu_solve(&mut jac, m, band, &mut res) {
+                    // a small pivot: rebuild the whole Jacobian and factor it with pivoting
+                    rebuild_jacobian(&mut jac, m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res);
+                    if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
+                        return Err(CoreError::Diverged {
+                            step,
+                            time: t,
+                            reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1),
+                        });
+                    }
+                    dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
                 }
-                dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
                 for i in 0..m {
                     f[i] += res[i];
                 }
             }
-            if all_linear {
+            if fast_path {
                 break;
             }
             if iters >= set.newton_max_iter {
-                let (worst, _) = res.iter().enumerate().fold((0, 0.0), |acc, (i, r)| if r.abs() > acc.1 { (i, r.abs()) } else { acc });
+                let worst = (0..m).max_by(|&a, &b| res[a].abs().partial_cmp(&res[b].abs()).unwrap()).unwrap_or(0);
                 return Err(CoreError::NewtonFailed { step, time: t, wheel: coupled.get(worst).copied().unwrap_or(0), residual: res_max });
             }
         }
         h.newton_iterations += iters;
         h.newton_max_iterations = h.newton_max_iterations.max(iters);
 
-        // final displacements
-        for (i, &j) in coupled.iter().enumerate() {
-            pos[j].spread(f[i], &mut rhs_t);
-            rhs_v[wheels[j].dof.unwrap()] -= f[i];
+        // final displacements: u = y + sum_j f_j A^{-1} c_j
+        for i in 0..m {
+            let j = coupled[i];
             if !f[i].is_finite() || f[i].abs() > 1e6 * q_scale {
                 return Err(CoreError::Diverged { step, time: t, reason: format!("the contact force of wheelset {} reached {:.4e} N", j + 1, f[i] + wheels[j].static_load) });
             }
+            let p = &pos[j];
+            rhs_v[wheels[j].dof.unwrap()] -= f[i];
+            if !p.on_track {
+                continue;
+            }
+            for b in 0..4 {
+                let c = f[i] * p.shape.n[b];
+                if c == 0.0 {
+                    continue;
+                }
+                let nc = cache.get(p.element + b / 2);
+                let colv = &nc.cols[b % 2];
+                for (k, val) in colv.iter().enumerate() {
+                    u_t[nc.lo + k] += c * val;
+                }
+            }
         }
-        chol.solve_in_place(&mut rhs_t);
-        std::mem::swap(&mut u_t, &mut rhs_t);
-        a_v_inv.matvec(&rhs_v, &mut y_v);
-        std::mem::swap(&mut u_v, &mut y_v);
-        for i in 0..n_t {
-            a_t[i] = nm.a0 * u_t[i] + hacc_t[i];
-            v_t[i] = nm.a1 * u_t[i] + hvel_t[i];
-        }
+        a_v_inv.matvec(&rhs_v, &mut u_v);
+        // new track velocities and accelerations; hacc_t, hvel_t become the next step's history
+        newmark_update(coef, &u_t, &mut v_t, &mut a_t, &mut hacc_t, &mut hvel_t);
         for i in 0..n_v {
             a_v[i] = nm.a0 * u_v[i] + hacc_v[i];
             v_v[i] = nm.a1 * u_v[i] + hvel_v[i];
@@ -665,4 +736,143 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         }
     }
     Ok(h)
+}
+
+/// Columns of `A_track^{-1}` at the two DOFs of one node, truncated to their support: entries
+/// below `COLUMN_TOLERANCE` times the column's largest are dropped (they would change the
+/// results below round-off).
+struct NodeColumns {
+    lo: usize,
+    cols: [Vec<f64>; 2],
+}
+
+const COLUMN_TOLERANCE: f64 = 1e-18;
+
+/// Lazily computed inverse columns of every node a wheel has touched.
+struct ColumnCache {
+    nodes: Vec<Option<NodeColumns>>,
+    node_dofs: Vec<[i64; 2]>,
+    node_of_dof: Vec<usize>,
+    element_length: f64,
+    /// Largest support half-width over the cached nodes [m].
+    radius: f64,
+}
+
+impl ColumnCache {
+    fn new(node_dofs: Vec<[i64; 2]>, element_length: f64) -> Self {
+        let n_dof = node_dofs.iter().flat_map(|d| d.iter()).filter(|&&d| d >= 0).count();
+        let mut node_of_dof = vec![0; n_dof];
+        for (k, d) in node_dofs.iter().enumerate() {
+            for &x in d {
+                if x >= 0 {
+                    node_of_dof[x as usize] = k;
+                }
+            }
+        }
+        ColumnCache { nodes: (0..node_dofs.len()).map(|_| None).collect(), node_dofs, node_of_dof, element_length, radius: 0.0 }
+    }
+
+    fn ensure(&mut self, node: usize, chol: &BandCholesky, work: &mut [f64]) {
+        if self.nodes[node].is_some() {
+            return;
+        }
+        let n = work.len();
+        let mut lo = n;
+        let mut hi = 0;
+        let mut full: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        for c in 0..2 {
+            let d = self.node_dofs[node][c];
+            if d < 0 {
+                continue;
+            }
+            work.iter_mut().for_each(|x| *x = 0.0);
+            work[d as usize] = 1.0;
+            chol.solve_in_place(work);
+            let peak = work.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let cut = COLUMN_TOLERANCE * peak;
+            let first = work.iter().position(|x| x.abs() > cut).unwrap_or(d as usize);
+            let last = work.iter().rposition(|x| x.abs() > cut).unwrap_or(d as usize);
+            lo = lo.min(first);
+            hi = hi.max(last + 1);
+            full[c] = work.to_vec();
+        }
+        if lo >= hi {
+            self.nodes[node] = Some(NodeColumns { lo: 0, cols: [Vec::new(), Vec::new()] });
+            return;
+        }
+        let cols = [0, 1].map(|c| if full[c].is_empty() { Vec::new() } else { full[c][lo..hi].to_vec() });
+        let x_node = node as f64 * self.element_length;
+        let x_lo = self.node_of_dof[lo] as f64 * self.element_length;
+        let x_hi = self.node_of_dof[hi - 1] as f64 * self.element_length;
+        self.radius = self.radius.max(x_node - x_lo).max(x_hi - x_node);
+        self.nodes[node] = Some(NodeColumns { lo, cols });
+    }
+
+    #[inline]
+    fn get(&self, node: usize) -> &NodeColumns {
+        self.nodes[node].as_ref().expect("node columns are computed before use")
+    }
+}
+
+/// LU without pivoting restricted to a band of half-width `band`, then solve in place.
+/// Returns false (leaving `a` partly factored) when a pivot is too small to trust.
+fn banded_lu_solve(a: &mut [f64], m: usize, band: usize, b: &mut [f64]) -> bool {
+    for k in 0..m {
+        let hi = (k + band).min(m - 1);
+        let piv = a[k * m + k];
+        let scale = (k..=hi).fold(0.0f64, |s, j| s.max(a[k * m + j].abs()));
+        if !(piv.abs() > 1e-10 * scale) {
+            return false;
+        }
+        let inv = 1.0 / piv;
+        for i in k + 1..=hi {
+            let l = a[i * m + k] * inv;
+            if l == 0.0 {
+                continue;
+            }
+            a[i * m + k] = l;
+            for j in k + 1..=hi {
+                a[i * m + j] -= l * a[k * m + j];
+            }
+        }
+    }
+    for i in 0..m {
+        let lo = i.saturating_sub(band);
+        let mut s = b[i];
+        for j in lo..i {
+            s -= a[i * m + j] * b[j];
+        }
+        b[i] = s;
+    }
+    for i in (0..m).rev() {
+        let hi = (i + band).min(m - 1);
+        let mut s = b[i];
+        for j in i + 1..=hi {
+            s -= a[i * m + j] * b[j];
+        }
+        b[i] = s / a[i * m + i];
+    }
+    true
+}
+
+/// Recompute the Newton residual and Jacobian (after a failed banded factorization).
+#[allow(clippy::too_many_arguments)]
+fn rebuild_jacobian(jac: &mut [f64], m: usize, j_lo: &[usize], j_hi: &[usize], gm: &[f64], hm: &[f64], coupled: &[usize], wheels: &[Wheel], g0: &[f64], gd0: &[f64], f: &[f64], res: &mut [f64]) {
+    for i in 0..m {
+        let mut g = g0[i];
+        let mut gd = gd0[i];
+        for jj in j_lo[i]..=j_hi[i] {
+            g += gm[i * m + jj] * f[jj];
+            gd += hm[i * m + jj] * f[jj];
+        }
+        let e = wheels[coupled[i]].law.eval(g, gd);
+        res[i] = -(f[i] - e.force);
+        for jj in 0..m {
+            jac[i * m + jj] = 0.0;
+        }
+        for jj in j_lo[i]..=j_hi[i] {
+            jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
+        }
+        jac[i * m + i] += 1.0;
+    }
 }
