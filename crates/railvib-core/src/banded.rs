@@ -205,8 +205,6 @@ pub struct BandCholesky {
     p: usize,
     /// Lower band of L, same layout as `SymBand`; the diagonal slot holds 1/L[i,i].
     l: Vec<f64>,
-    /// The band of L^T by rows: `lt[i*(p+1) + k] = L[i+1+k, i]` for k < p, the last slot 1/L[i,i].
-    lt: Vec<f64>,
     /// Both bands with every row divided by its diagonal (forward `[L[i,i-3..i]/L[i,i], 1/L[i,i]]`,
     /// backward likewise), so that each substitution row is one dependent multiply-add.
     fwd: Vec<f64>,
@@ -236,6 +234,7 @@ impl BandCholesky {
                 }
             }
         }
+        // the band of L^T by rows: lt[i*(p+1) + k] = L[i+1+k, i] for k < p, the last slot 1/L[i,i]
         let mut lt = vec![0.0; n * w];
         for i in 0..n {
             for k in 0..p {
@@ -247,7 +246,7 @@ impl BandCholesky {
             lt[i * w + p] = l[i * w + p];
         }
         let mut fwd = l.clone();
-        let mut bwd = lt.clone();
+        let mut bwd = lt;
         for i in 0..n {
             let d = l[i * w + p];
             for k in 0..p {
@@ -255,7 +254,7 @@ impl BandCholesky {
                 bwd[i * w + k] *= d;
             }
         }
-        Ok(BandCholesky { n, p, l, lt, fwd, bwd })
+        Ok(BandCholesky { n, p, l, fwd, bwd })
     }
 
     pub fn n(&self) -> usize {

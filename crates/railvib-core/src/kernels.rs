@@ -31,7 +31,7 @@ impl Diagonals {
 }
 
 #[inline(always)]
-fn dia_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
+fn dia_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64], fma: impl Fn(f64, f64, f64) -> f64) {
     let (n, p) = (a.n, a.p);
     y[..n].iter_mut().for_each(|v| *v = 0.0);
     for k in 0..2 * p + 1 {
@@ -46,8 +46,8 @@ fn dia_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
         let xs = &x[lo + k - p..hi + k - p];
         let zs = &z[lo + k - p..hi + k - p];
         let ys = &mut y[lo..hi];
-        for i in 0..ys.len() {
-            ys[i] += da[i] * xs[i] + db[i] * zs[i];
+        for ((((yi, ai), xi), bi), zi) in ys.iter_mut().zip(da).zip(xs).zip(db).zip(zs) {
+            *yi = fma(*ai, *xi, fma(*bi, *zi, *yi));
         }
     }
 }
@@ -55,7 +55,7 @@ fn dia_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn dia_avx2(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
-    dia_body(a, x, b, z, y)
+    dia_body(a, x, b, z, y, f64::mul_add)
 }
 
 /// `y = A x + B z` for two banded matrices stored by diagonals.
@@ -69,7 +69,7 @@ pub fn matvec2_dia(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [
             return;
         }
     }
-    dia_body(a, x, b, z, y)
+    dia_body(a, x, b, z, y, |p, q, r| p * q + r)
 }
 
 /// Newmark coefficients used by [`newmark_update`].

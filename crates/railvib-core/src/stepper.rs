@@ -530,6 +530,9 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let mut j_lo = vec![0usize; m];
     let mut j_hi = vec![0usize; m];
     let mut fill_band = 0usize;
+    let mut z_buf = vec![0.0; m * n_t];
+    let mut z_lo = vec![0usize; m];
+    let mut z_len = vec![0usize; m];
     let mass_dia = Diagonals::from_sym(&track.mass);
     let damp_dia = Diagonals::from_sym(&track.damping);
     let coef = UpdateCoefficients { a0: nm.a0, a1: nm.a1, a2: nm.a2, a3: nm.a3, a4: nm.a4, a5: nm.a5 };
@@ -585,6 +588,36 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         }
         fill_band = fill_band.max(band);
 
+        // z_i = A_track^{-1} N_i^T over its support: the rail response to a unit wheel force
+        for i in 0..m {
+            let p = &pos[coupled[i]];
+            z_len[i] = 0;
+            if !p.on_track {
+                continue;
+            }
+            let (n0, n1) = (cache.get(p.element), cache.get(p.element + 1));
+            let lo = n0.lo.min(n1.lo);
+            let hi = (n0.lo + n0.len()).max(n1.lo + n1.len());
+            if hi <= lo {
+                continue;
+            }
+            let zi = &mut z_buf[i * n_t..i * n_t + (hi - lo)];
+            zi.iter_mut().for_each(|x| *x = 0.0);
+            for b in 0..4 {
+                let nb = p.shape.n[b];
+                let nc = if b < 2 { n0 } else { n1 };
+                let colv = &nc.cols[b % 2];
+                if nb == 0.0 || colv.is_empty() {
+                    continue;
+                }
+                for (zz, c) in zi[nc.lo - lo..nc.lo - lo + colv.len()].iter_mut().zip(colv) {
+                    *zz += nb * c;
+                }
+            }
+            z_lo[i] = lo;
+            z_len[i] = hi - lo;
+        }
+
         // contact kinematics, affine in the contact forces
         for i in 0..m {
             let ji = coupled[i];
@@ -595,34 +628,21 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             g0[i] = y_v[qi] - wy;
             gd0[i] = nm.a1 * g0[i] + (hvel_v[qi] - whv) - v * dwy;
             for jj in j_lo[i]..=j_hi[i] {
-                let pj = &pos[coupled[jj]];
                 let (mut x, mut dx) = (0.0, 0.0);
-                if pi.on_track && pj.on_track {
-                    for b in 0..4 {
-                        let nb = pj.shape.n[b];
-                        if nb == 0.0 {
+                if pi.on_track && z_len[jj] > 0 {
+                    let (lo, len) = (z_lo[jj], z_len[jj]);
+                    let zj = &z_buf[jj * n_t..jj * n_t + len];
+                    for a in 0..4 {
+                        let d = pi.dofs[a];
+                        if d < 0 {
                             continue;
                         }
-                        let nc = cache.get(pj.element + b / 2);
-                        let colv = &nc.cols[b % 2];
-                        if colv.is_empty() {
-                            continue;
+                        let r = d as usize;
+                        if r >= lo && r < lo + len {
+                            let val = zj[r - lo];
+                            x += pi.shape.n[a] * val;
+                            dx += pi.shape.dn[a] * val;
                         }
-                        let (mut cn, mut cdn) = (0.0, 0.0);
-                        for a in 0..4 {
-                            let d = pi.dofs[a];
-                            if d < 0 {
-                                continue;
-                            }
-                            let r = d as usize;
-                            if r >= nc.lo && r < nc.lo + colv.len() {
-                                let val = colv[r - nc.lo];
-                                cn += pi.shape.n[a] * val;
-                                cdn += pi.shape.dn[a] * val;
-                            }
-                        }
-                        x += cn * nb;
-                        dx += cdn * nb;
                     }
                 }
                 let gij = -x - vv[i * m + jj];
@@ -692,21 +712,11 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             if !f[i].is_finite() || f[i].abs() > 1e6 * q_scale {
                 return Err(CoreError::Diverged { step, time: t, reason: format!("the contact force of wheelset {} reached {:.4e} N", j + 1, f[i] + wheels[j].static_load) });
             }
-            let p = &pos[j];
             rhs_v[wheels[j].dof.unwrap()] -= f[i];
-            if !p.on_track {
-                continue;
-            }
-            for b in 0..4 {
-                let c = f[i] * p.shape.n[b];
-                if c == 0.0 {
-                    continue;
-                }
-                let nc = cache.get(p.element + b / 2);
-                let colv = &nc.cols[b % 2];
-                for (k, val) in colv.iter().enumerate() {
-                    u_t[nc.lo + k] += c * val;
-                }
+            let (lo, len) = (z_lo[i], z_len[i]);
+            let fi = f[i];
+            for (u, zz) in u_t[lo..lo + len].iter_mut().zip(&z_buf[i * n_t..i * n_t + len]) {
+                *u += fi * zz;
             }
         }
         a_v_inv.matvec(&rhs_v, &mut u_v);
@@ -744,6 +754,12 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
 struct NodeColumns {
     lo: usize,
     cols: [Vec<f64>; 2],
+}
+
+impl NodeColumns {
+    fn len(&self) -> usize {
+        self.cols[0].len().max(self.cols[1].len())
+    }
 }
 
 const COLUMN_TOLERANCE: f64 = 1e-18;
