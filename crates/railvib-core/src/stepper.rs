@@ -892,3 +892,163 @@ fn rebuild_jacobian(jac: &mut [f64], m: usize, j_lo: &[usize], j_hi: &[usize], g
         jac[i * m + i] += 1.0;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 4-element clamped beam (6 free DOFs) with a 1-DOF mass riding on a visco-elastic
+    /// contact spring, written out as one dense coupled system per step.
+    fn tiny_problem() -> (Track, Vehicles, Vec<Wheel>, Settings) {
+        let (n_el, l, ej, m, k, c) = (4usize, 0.5f64, 1.0e5, 50.0, 1.0e6, 2.0e3);
+        let n_nodes = n_el + 1;
+        let mut dof = vec![[-1i64; 2]; n_nodes];
+        let mut next = 0;
+        for (i, d) in dof.iter_mut().enumerate().take(n_nodes - 1).skip(1) {
+            let _ = i;
+            *d = [next, next + 1];
+            next += 2;
+        }
+        let n = next as usize;
+        let p = 3;
+        let kb = |a: usize, b: usize| -> f64 {
+            let km = [[12.0, 6.0 * l, -12.0, 6.0 * l], [6.0 * l, 4.0 * l * l, -6.0 * l, 2.0 * l * l], [-12.0, -6.0 * l, 12.0, -6.0 * l], [6.0 * l, 2.0 * l * l, -6.0 * l, 4.0 * l * l]];
+            ej / (l * l * l) * km[a][b]
+        };
+        let mm = |a: usize, b: usize| -> f64 {
+            let mm = [[156.0, 22.0 * l, 54.0, -13.0 * l], [22.0 * l, 4.0 * l * l, 13.0 * l, -3.0 * l * l], [54.0, 13.0 * l, 156.0, -22.0 * l], [-13.0 * l, -3.0 * l * l, -22.0 * l, 4.0 * l * l]];
+            l / 420.0 * mm[a][b]
+        };
+        let (mut mass, mut damp, mut stiff) = (SymBand::zeros(n, p), SymBand::zeros(n, p), SymBand::zeros(n, p));
+        let mut element_dofs = Vec::new();
+        for e in 0..n_el {
+            let d = [dof[e][0], dof[e][1], dof[e + 1][0], dof[e + 1][1]];
+            element_dofs.extend_from_slice(&d);
+            for a in 0..4 {
+                for b in 0..4 {
+                    if d[a] < 0 || d[b] < 0 || d[b] > d[a] {
+                        continue;
+                    }
+                    let (i, j) = (d[a] as usize, d[b] as usize);
+                    let slot = i * (p + 1) + (j + p - i);
+                    mass.data[slot] += m * mm(a, b);
+                    damp.data[slot] += c * mm(a, b);
+                    stiff.data[slot] += kb(a, b) + k * mm(a, b);
+                }
+            }
+        }
+        let track = Track { mass, damping: damp, stiffness: stiff, element_length: l, n_elements: n_el, element_dofs };
+        let vehicles = Vehicles { block_sizes: vec![1], mass: vec![30.0], damping: vec![0.0], stiffness: vec![0.0] };
+        let wheels = vec![Wheel { offset: 0.0, dof: Some(0), static_load: 3000.0, law: ContactLaw::Linear { stiffness: 2.0e7, damping: 5.0e2 } }];
+        let settings = Settings {
+            dt: 2e-4,
+            beta: 0.25,
+            gamma: 0.5,
+            n_steps: 120,
+            speed: 15.0,
+            lead_start: -0.1,
+            every: 1,
+            sections: vec![0.75],
+            field_every: 0,
+            newton_tol: 1e-12,
+            newton_max_iter: 10,
+            divergence_limit: 1.0,
+        };
+        (track, vehicles, wheels, settings)
+    }
+
+    #[test]
+    fn one_step_update_matches_the_dense_coupled_system() {
+        let (track, veh, wheels, set) = tiny_problem();
+        let out = simulate(&track, &veh, &wheels, &set, &InitialState::default()).unwrap();
+        // dense reference: unknowns [track DOFs..., wheel]
+        let nt = track.mass.n;
+        let n = nt + 1;
+        let nm = Newmark::new(set.dt, set.beta, set.gamma).unwrap();
+        let (k_c, d_c) = (2.0e7, 5.0e2);
+        let (mut u, mut ud, mut udd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for step in 1..=set.n_steps {
+            let t = step as f64 * set.dt;
+            let s = set.lead_start + set.speed * t;
+            let mut nv = vec![0.0; n];
+            let mut dnv = vec![0.0; n];
+            if let Some((e, xi)) = locate(s, track.element_length, track.n_elements) {
+                let sh = hermite(xi, track.element_length);
+                for a in 0..4 {
+                    let d = track.element_dofs[4 * e + a];
+                    if d >= 0 {
+                        nv[d as usize] += sh.n[a];
+                        dnv[d as usize] += sh.dn[a];
+                    }
+                }
+            }
+            let mut mm = vec![0.0; n * n];
+            let mut cc = vec![0.0; n * n];
+            let mut kk = vec![0.0; n * n];
+            for i in 0..nt {
+                for j in 0..nt {
+                    mm[i * n + j] = track.mass.get(i, j);
+                    cc[i * n + j] = track.damping.get(i, j);
+                    kk[i * n + j] = track.stiffness.get(i, j);
+                }
+            }
+            mm[n * n - 1] = 30.0;
+            // contact: R - Q = k (V - N.w) + d (V' - N.w' - v N'.w); rail +R N, wheel -(R - Q)
+            let mut g = vec![0.0; n];
+            for i in 0..nt {
+                g[i] = -nv[i];
+            }
+            g[nt] = 1.0;
+            let mut side = vec![0.0; n];
+            for i in 0..nt {
+                side[i] = -nv[i];
+            }
+            side[nt] = 1.0;
+            for a in 0..n {
+                for b in 0..n {
+                    kk[a * n + b] += side[a] * (k_c * g[b] - d_c * set.speed * if b < nt { dnv[b] } else { 0.0 });
+                    cc[a * n + b] += side[a] * d_c * g[b];
+                }
+            }
+            let mut rhs = vec![0.0; n];
+            for a in 0..n {
+                rhs[a] = 3000.0 * nv[a];
+                for b in 0..n {
+                    rhs[a] += mm[a * n + b] * (nm.a0 * u[b] + nm.a2 * ud[b] + nm.a3 * udd[b]) + cc[a * n + b] * (nm.a1 * u[b] + nm.a4 * ud[b] + nm.a5 * udd[b]);
+                }
+            }
+            let mut a_eff: Vec<f64> = (0..n * n).map(|i| kk[i] + nm.a0 * mm[i] + nm.a1 * cc[i]).collect();
+            let mut piv = vec![0; n];
+            let mut work = vec![0.0; n];
+            dense::lu_factor(&mut a_eff, n, &mut piv).unwrap();
+            dense::lu_solve(&a_eff, n, &piv, &mut rhs, &mut work);
+            for i in 0..n {
+                let a_new = nm.a0 * (rhs[i] - u[i]) - nm.a2 * ud[i] - nm.a3 * udd[i];
+                ud[i] += set.dt * ((1.0 - set.gamma) * udd[i] + set.gamma * a_new);
+                udd[i] = a_new;
+                u[i] = rhs[i];
+            }
+            let w: f64 = (0..nt).map(|i| nv[i] * u[i]).sum();
+            let wd: f64 = (0..nt).map(|i| nv[i] * ud[i] + set.speed * dnv[i] * u[i]).sum();
+            let force = 3000.0 + k_c * (u[nt] - w) + d_c * (ud[nt] - wd);
+            let scale = 3000.0;
+            assert!((out.contact_force[step] - force).abs() < 1e-9 * scale, "step {step}: {} vs {force}", out.contact_force[step]);
+            assert!((out.wheel_displacement[step] - u[nt]).abs() < 1e-9 * u[nt].abs().max(1e-9));
+            assert!((out.rail_displacement[step] - w).abs() <= 1e-9 * w.abs().max(1e-12));
+        }
+        assert!(out.contact_force.iter().any(|&f| (f - 3000.0).abs() > 30.0), "the run must be dynamic");
+    }
+
+    #[test]
+    fn bad_inputs_are_rejected_with_the_argument_name() {
+        let (track, veh, wheels, mut set) = tiny_problem();
+        set.sections = vec![5.0];
+        match simulate(&track, &veh, &wheels, &set, &InitialState::default()) {
+            Err(CoreError::Input { name, .. }) => assert_eq!(name, "sections"),
+            other => panic!("{other:?}"),
+        }
+        let (track, veh, mut wheels, set) = tiny_problem();
+        wheels[0].dof = Some(3);
+        assert!(matches!(simulate(&track, &veh, &wheels, &set, &InitialState::default()), Err(CoreError::Input { .. })));
+    }
+}
