@@ -7,6 +7,8 @@ values. The linearized laws are those of Lalewicz & Bryja (2021), *Visco-elastic
 spring in numerical simulations of train–track system vibrations*, DOI
 10.35117/A_ENG_21_06_07_03, after Bryja & Chojnacki (2019):
 
+Laws (``contact.law``; ``contact.one_sided = true`` makes any of them one-sided):
+
 * ``linear-hertz`` (elastic):     ``R_j = Q_j + k_Hj (V_j - W_j)``
 * ``linear-hertz-damped``:         ``R_j = Q_j + k_Hj (V_j - W_j) + d_Hj (dV_j/dt - dW_j/dt)``
 
@@ -17,6 +19,20 @@ wheel, static wheel load ``Q_H = Q_j / 2``, ``m_wheel = M_w / 2``)::
     delta_0  = 4 Q_H / ((7 - 3 e^2) k_H)
     ddelta_0 = delta_0 sqrt(k_H / m_wheel)
     d_H      = 3 (1 - e^2) / 4 * k_H / ddelta_0 * delta_0
+
+and the nonlinear laws on the total compression ``delta`` (static plus dynamic), per wheel:
+
+* ``hertz``:                      ``R = C_H delta^1.5``
+* ``hertz-lee-wang``:             ``R = C_H delta^1.5 + 3(1 - e)/4 C_H/ddelta_0 delta^1.5 ddelta``
+* ``hertz-lankarani-nikravesh``:  ``R = C_H delta^1.5 + 3(1 - e^2)/4 C_H/ddelta_0 delta^1.5 ddelta``
+  (the form Lankarani and Nikravesh published)
+* ``hertz-lankarani-nikravesh-delta2``: the same with ``delta^2`` in the damping term, as the
+  seed paper prints it
+
+with ``C_H = 2 E sqrt(R_e) / (3 (1 - nu^2))``, ``delta_0 = (Q_H / C_H)^(2/3)`` and
+``ddelta_0^2 = 2 C_H delta_0^2.5 / (2.5 m_wheel)``. Two-sided nonlinear laws act in tension as
+the odd extension ``C_H sign(delta) |delta|^1.5``; one-sided laws give ``R = max(0, R_law)``
+and ``R = 0`` once the wheel lifts off.
 """
 
 from __future__ import annotations
@@ -33,11 +49,16 @@ class Contact:
     """Contact law and its parameters (shared by every wheel of the train)."""
 
     law: str = param("linear-hertz", doc="contact law name (see railvib.contact.CONTACT_LAWS)")
+    one_sided: bool = param(False, doc="no tension: the wheel lifts off when the compression would go negative")
     restitution: float = param(0.93, doc="coefficient of restitution e", check=interval(0.0, 1.0, lo_open=True))
     youngs_modulus: float = param(2.1e11, unit="Pa", doc="Young's modulus of wheel and rail steel", check=positive)
     poisson_ratio: float = param(0.3, doc="Poisson's ratio of wheel and rail steel", check=interval(0.0, 0.5, hi_open=True))
-    stiffness: float | None = param(None, unit="N/m", doc="per-wheel contact stiffness k_H (default: Hertz formula)", check=positive)
-    damping: float | None = param(None, unit="N s/m", doc="per-wheel contact damping d_H (default: hysteresis formula)", check=interval(0.0, math.inf))
+    stiffness: float | None = param(None, unit="N/m", doc="per-wheel linear contact stiffness k_H (default: Esveld's formula)", check=positive)
+    damping: float | None = param(None, unit="N s/m", doc="per-wheel linear contact damping d_H (default: hysteresis formula)", check=interval(0.0, math.inf))
+    hertz_constant: float | None = param(None, unit="N/m^1.5", doc="per-wheel Hertz constant C_H (default: from E, nu and the radii)", check=positive)
+    indentation_speed: float | None = param(
+        None, unit="m/s", doc="initial indentation speed ddelta_0 of the damping laws (default: energy balance of MODEL.md)", check=positive
+    )
 
 
 def equivalent_radius(wheel_radius: float, rail_radius: float) -> float:
@@ -75,38 +96,70 @@ def hysteresis_damping(stiffness: float, compression: float, indentation_speed: 
     return 3 * (1 - restitution**2) / 4 * stiffness / indentation_speed * compression
 
 
+def hertz_static_compression(wheel_load: float, hertz_constant_: float) -> float:
+    """delta_0 = (Q_H / C_H)^(2/3) [m]."""
+    return (wheel_load / hertz_constant_) ** (2.0 / 3.0)
+
+
+def hertz_indentation_speed(compression: float, hertz_constant_: float, wheel_mass: float, exponent: float = 1.5) -> float:
+    """ddelta_0 from ddelta_0^2 = 2 C_H delta_0^(n+1) / ((n + 1) m_wheel) [m/s] (energy balance)."""
+    return math.sqrt(2 * hertz_constant_ * compression ** (exponent + 1) / ((exponent + 1) * wheel_mass))
+
+
 @dataclass(frozen=True)
 class WheelParameters:
-    """Per-wheel contact parameters of one wheelset."""
+    """Per-wheel parameters of a law: ``R = stiffness * delta^exponent + damping * delta^damping_exponent * rate``
+    (linear laws: exponent 1 and damping exponent 0, about the static state)."""
 
     stiffness: float
     damping: float
+    exponent: float = 1.0
+    damping_exponent: float = 0.0
+    static_compression: float = 0.0
+    indentation_speed: float = math.nan
+
+    def tangent_stiffness(self, wheel_load: float) -> float:
+        """dR/d(delta) at the static state [N/m]."""
+        if self.exponent == 1.0:
+            return self.stiffness
+        return self.exponent * self.stiffness * self.static_compression ** (self.exponent - 1)
+
+    def static_damping(self) -> float:
+        """dR/d(rate) at the static state [N s/m]."""
+        if self.exponent == 1.0:
+            return self.damping
+        return self.damping * self.static_compression**self.damping_exponent
 
 
 @dataclass(frozen=True)
 class LinearHertz:
-    """Elastic linearized Hertz spring, two-sided: ``R = Q + k_H delta_dyn``."""
+    """Elastic linearized Hertz spring: ``R = Q + k_H (delta - delta_static)``."""
 
     name: ClassVar[str] = "linear-hertz"
     damped: ClassVar[bool] = False
+    nonlinear: ClassVar[bool] = False
 
     def wheel_parameters(self, contact: Contact, wheel_load: float, wheel_mass: float, wheel_radius: float, rail_radius: float) -> WheelParameters:
         k = contact.stiffness or linearized_hertz_stiffness(wheel_load, contact.youngs_modulus, contact.poisson_ratio, wheel_radius, rail_radius)
-        return WheelParameters(stiffness=k, damping=0.0)
+        return WheelParameters(stiffness=k, damping=0.0, static_compression=wheel_load / k)
 
     @staticmethod
     def force(parameters: WheelParameters, wheel_load: float, compression: float, rate: float) -> float:
-        """Per-wheel force for the dynamic compression ``compression`` (static part excluded)."""
+        """Per-wheel force for the dynamic compression ``compression`` (static part excluded), two-sided."""
         return wheel_load + parameters.stiffness * compression + parameters.damping * rate
 
     @staticmethod
     def derivatives(parameters: WheelParameters, compression: float, rate: float) -> tuple[float, float]:
         return parameters.stiffness, parameters.damping
 
+    def core_law(self, p: WheelParameters, one_sided: bool) -> tuple[str, list[float]]:
+        """The compiled core's law for a wheelset (two wheels in parallel)."""
+        return "linear", [2 * p.stiffness, 2 * p.damping, float(one_sided), 0.0, 0.0, 0.0]
+
 
 @dataclass(frozen=True)
 class LinearHertzDamped(LinearHertz):
-    """Visco-elastic linearized Hertz spring (hysteresis damping), two-sided."""
+    """Visco-elastic linearized Hertz spring (hysteresis damping)."""
 
     name: ClassVar[str] = "linear-hertz-damped"
     damped: ClassVar[bool] = True
@@ -114,13 +167,85 @@ class LinearHertzDamped(LinearHertz):
     def wheel_parameters(self, contact: Contact, wheel_load: float, wheel_mass: float, wheel_radius: float, rail_radius: float) -> WheelParameters:
         k = LinearHertz().wheel_parameters(contact, wheel_load, wheel_mass, wheel_radius, rail_radius).stiffness
         if contact.damping is not None:
-            return WheelParameters(stiffness=k, damping=contact.damping)
+            return WheelParameters(stiffness=k, damping=contact.damping, static_compression=wheel_load / k)
         delta0 = linear_static_compression(wheel_load, k, contact.restitution)
-        speed0 = linear_indentation_speed(delta0, k, wheel_mass)
-        return WheelParameters(stiffness=k, damping=hysteresis_damping(k, delta0, speed0, contact.restitution))
+        speed0 = contact.indentation_speed or linear_indentation_speed(delta0, k, wheel_mass)
+        return WheelParameters(stiffness=k, damping=hysteresis_damping(k, delta0, speed0, contact.restitution), static_compression=wheel_load / k, indentation_speed=speed0)
 
 
-CONTACT_LAWS = {law.name: law for law in (LinearHertz(), LinearHertzDamped())}
+@dataclass(frozen=True)
+class Hertz:
+    """Nonlinear Hertz spring ``R = C_H delta^1.5`` on the total compression ``delta``."""
+
+    name: ClassVar[str] = "hertz"
+    damped: ClassVar[bool] = False
+    nonlinear: ClassVar[bool] = True
+    damping_exponent: ClassVar[float] = 1.5
+
+    def hysteresis_factor(self, e: float) -> float:
+        return 0.0
+
+    def wheel_parameters(self, contact: Contact, wheel_load: float, wheel_mass: float, wheel_radius: float, rail_radius: float) -> WheelParameters:
+        c_h = contact.hertz_constant or hertz_constant(contact.youngs_modulus, contact.poisson_ratio, wheel_radius, rail_radius)
+        delta0 = hertz_static_compression(wheel_load, c_h)
+        speed0 = contact.indentation_speed or hertz_indentation_speed(delta0, c_h, wheel_mass)
+        damping = self.hysteresis_factor(contact.restitution) * c_h / speed0
+        return WheelParameters(
+            stiffness=c_h, damping=damping, exponent=1.5, damping_exponent=self.damping_exponent, static_compression=delta0, indentation_speed=speed0
+        )
+
+    def force(self, parameters: WheelParameters, wheel_load: float, compression: float, rate: float) -> float:
+        """Per-wheel force for the dynamic compression increment (two-sided, odd extension)."""
+        d = parameters.static_compression + compression
+        return parameters.stiffness * math.copysign(abs(d) ** 1.5, d) + parameters.damping * abs(d) ** parameters.damping_exponent * rate
+
+    def derivatives(self, parameters: WheelParameters, compression: float, rate: float) -> tuple[float, float]:
+        d = parameters.static_compression + compression
+        a = abs(d)
+        p = parameters.damping_exponent
+        dk = 1.5 * parameters.stiffness * a**0.5 + parameters.damping * p * math.copysign(a ** (p - 1), d) * rate
+        return dk, parameters.damping * a**p
+
+    def core_law(self, p: WheelParameters, one_sided: bool) -> tuple[str, list[float]]:
+        return "power", [2 * p.stiffness, p.exponent, 2 * p.damping, p.damping_exponent, p.static_compression, float(one_sided)]
+
+
+@dataclass(frozen=True)
+class HertzLeeWang(Hertz):
+    """Hertz with Lee–Wang hysteresis damping: ``D = 3 (1 - e) / 4 * C_H / ddelta_0 * delta^1.5``."""
+
+    name: ClassVar[str] = "hertz-lee-wang"
+    damped: ClassVar[bool] = True
+
+    def hysteresis_factor(self, e: float) -> float:
+        return 3 * (1 - e) / 4
+
+
+@dataclass(frozen=True)
+class HertzLankaraniNikravesh(Hertz):
+    """Hertz with Lankarani–Nikravesh damping as they published it:
+    ``D = 3 (1 - e^2) / 4 * C_H / ddelta_0 * delta^1.5``."""
+
+    name: ClassVar[str] = "hertz-lankarani-nikravesh"
+    damped: ClassVar[bool] = True
+
+    def hysteresis_factor(self, e: float) -> float:
+        return 3 * (1 - e**2) / 4
+
+
+@dataclass(frozen=True)
+class HertzLankaraniNikraveshDelta2(HertzLankaraniNikravesh):
+    """The variant printed in the seed paper (Lalewicz & Bryja 2021), ``delta^2`` in place of
+    ``delta^1.5`` in the damping term: ``D = 3 (1 - e^2) / 4 * C_H / ddelta_0 * delta^2``."""
+
+    name: ClassVar[str] = "hertz-lankarani-nikravesh-delta2"
+    damping_exponent: ClassVar[float] = 2.0
+
+
+CONTACT_LAWS = {
+    law.name: law
+    for law in (LinearHertz(), LinearHertzDamped(), Hertz(), HertzLeeWang(), HertzLankaraniNikravesh(), HertzLankaraniNikraveshDelta2())
+}
 
 
 def get_law(name: str, path: str = "contact.law"):

@@ -56,6 +56,17 @@ def result_to_dataset(result):
         "track_displacement_field": (("field_time", "node"), result.track_displacement_field, "m", "track displacement at every node"),
         "bending_moment_field": (("field_time", "node"), result.bending_moment_field, "N m", "track bending moment at every node (mean of adjacent elements)"),
     }
+    ev = result.events
+    data["min_contact_force"] = (("wheelset",), result.min_contact_force, "N", "smallest contact force over every time step")
+    data["min_contact_force_time"] = (("wheelset",), result.min_contact_force_time, "s", "time of the smallest contact force")
+    data["contact_loss_count"] = (("wheelset",), np.array([int((ev.wheelset == w).sum()) for w in wheelset]), "1", "number of contact-loss events")
+    data["contact_loss_duration"] = (("wheelset",), np.array([float(ev.duration[ev.wheelset == w].sum()) for w in wheelset]), "s", "total time without contact")
+    data["event_wheelset"] = (("event",), ev.wheelset.astype(np.int64), "1", "wheelset of a contact-loss event")
+    data["event_start_time"] = (("event",), ev.start_time, "s", "first step without contact")
+    data["event_end_time"] = (("event",), ev.end_time, "s", "first step with contact again (or the end of the run)")
+    data["event_start_position"] = (("event",), ev.start_position, "m", "wheelset position at lift-off")
+    data["event_duration"] = (("event",), ev.duration, "s", "duration of the contact loss")
+    data["event_ended"] = (("event",), ev.ended.astype(np.int8), "1", "1 if contact was regained before the end of the run")
     w_rail = case.track.rail.section_modulus
     if w_rail is not None:
         count = case.track.rail.count
@@ -74,6 +85,8 @@ def result_to_dataset(result):
             "n_steps": result.n_steps,
             "n_dof": result.n_dof,
             "newton_iterations": result.newton_iterations,
+            "newton_max_iterations_per_step": result.newton_max_iterations,
+            "one_sided_contact": int(case.contact.one_sided),
             "solver_seconds": result.solver_seconds,
             "conventions": "SI units; displacements positive downward; x along the track from the start of the deformable section",
             "reference": "P. Lalewicz, D. Bryja (2021), Visco-elastic contact spring in numerical simulations of train-track system vibrations, DOI 10.35117/A_ENG_21_06_07_03",

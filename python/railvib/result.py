@@ -9,6 +9,30 @@ import numpy as np
 from .case import Case
 
 
+@dataclass(frozen=True)
+class ContactLossEvents:
+    """Losses of wheel–rail contact (contact force <= 0), one entry per event, in order of
+    start. Times are those of the first step without and the first step with contact again
+    (resolution: the time step); ``ended`` is false when the run ended during the event."""
+
+    wheelset: np.ndarray
+    start_time: np.ndarray
+    end_time: np.ndarray
+    start_position: np.ndarray
+    ended: np.ndarray
+
+    @property
+    def duration(self) -> np.ndarray:
+        return self.end_time - self.start_time
+
+    def __len__(self) -> int:
+        return len(self.wheelset)
+
+    def for_wheelset(self, wheelset: int) -> "ContactLossEvents":
+        sel = self.wheelset == wheelset
+        return ContactLossEvents(self.wheelset[sel], self.start_time[sel], self.end_time[sel], self.start_position[sel], self.ended[sel])
+
+
 @dataclass
 class Result:
     """Histories of one run (SI units; displacements positive downward).
@@ -44,6 +68,9 @@ class Result:
     bending_moment_field: np.ndarray
     track_state_displacement: np.ndarray  # (field_time, free track DOF): the full beam state
     track_state_velocity: np.ndarray
+    min_contact_force: np.ndarray  # per wheelset, over every time step [N]
+    min_contact_force_time: np.ndarray
+    events: ContactLossEvents
     newton_iterations: int = 0
     newton_max_iterations: int = 0
     n_steps: int = 0
@@ -61,6 +88,30 @@ class Result:
     def contact_force_percent(self) -> np.ndarray:
         """Contact force as a percentage of the static load (100 % = static)."""
         return 100.0 * self.contact_force / self.static_load[None, :]
+
+    def contact_loss_summary(self) -> str:
+        """A few lines for the command line: minimum contact forces and contact-loss events."""
+        q = self.static_load
+        lines = []
+        j = int(np.argmin(self.min_contact_force / q))
+        lines.append(
+            f"minimum contact force: {self.min_contact_force[j] / 1e3:.2f} kN = {100 * self.min_contact_force[j] / q[j]:.1f} % "
+            f"of static (wheelset {j + 1}, t = {self.min_contact_force_time[j]:.4f} s)"
+        )
+        ev = self.events
+        if len(ev) == 0:
+            lines.append("no loss of wheel-rail contact")
+        else:
+            lines.append(f"{len(ev)} contact-loss event(s), total {1e3 * ev.duration.sum():.2f} ms:")
+            for k in range(min(len(ev), 10)):
+                tail = "" if ev.ended[k] else " (still lifted at the end)"
+                lines.append(
+                    f"  wheelset {ev.wheelset[k]}: t = {ev.start_time[k]:.4f}-{ev.end_time[k]:.4f} s, "
+                    f"{1e3 * ev.duration[k]:.2f} ms, from x = {ev.start_position[k]:.2f} m{tail}"
+                )
+            if len(ev) > 10:
+                lines.append(f"  ... and {len(ev) - 10} more")
+        return "\n".join(lines)
 
     def to_xarray(self):
         from .netcdf import result_to_dataset

@@ -12,7 +12,7 @@ from .beam import assemble_track, nodal_curvatures, nodal_displacements
 from .case import Case
 from .contact import get_law
 from .errors import CaseError, ConvergenceError, DivergenceError, SimulationError
-from .result import Result
+from .result import ContactLossEvents, Result
 
 
 @dataclass(frozen=True)
@@ -25,22 +25,36 @@ class InitialState:
     vehicle_velocity: np.ndarray | None = None
 
 
-def contact_parameters(case: Case, layout) -> tuple[np.ndarray, np.ndarray]:
-    """Per-wheelset contact stiffness and damping (two wheels in parallel) [N/m, N s/m]."""
+def contact_laws(case: Case, layout) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+    """Core law names and parameters per wheelset, and each wheelset's tangent stiffness and
+    damping at the static state (two wheels in parallel) [N/m, N s/m]."""
     law = get_law(case.contact.law)
-    k = np.zeros(layout.n_wheelsets)
-    d = np.zeros(layout.n_wheelsets)
-    for j in range(layout.n_wheelsets):
+    n = layout.n_wheelsets
+    names, params = [], np.zeros((n, 6))
+    k = np.zeros(n)
+    d = np.zeros(n)
+    for j in range(n):
         if layout.dofs[j] < 0:
+            names.append("linear")
             continue
+        wheel_load = layout.static_loads[j] / 2
         p = law.wheel_parameters(
             case.contact,
-            wheel_load=layout.static_loads[j] / 2,
+            wheel_load=wheel_load,
             wheel_mass=layout.wheelset_masses[j] / 2,
             wheel_radius=layout.wheel_radii[j],
             rail_radius=case.track.rail.head_radius,
         )
-        k[j], d[j] = 2 * p.stiffness, 2 * p.damping
+        name, par = law.core_law(p, case.contact.one_sided)
+        names.append(name)
+        params[j] = par
+        k[j], d[j] = 2 * p.tangent_stiffness(wheel_load), 2 * p.static_damping()
+    return names, params, k, d
+
+
+def contact_parameters(case: Case, layout) -> tuple[np.ndarray, np.ndarray]:
+    """Per-wheelset contact stiffness and damping at the static state [N/m, N s/m]."""
+    _, _, k, d = contact_laws(case, layout)
     return k, d
 
 
@@ -70,7 +84,7 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
     case.validate()
     system = assemble_track(case.track)
     layout = case.train.layout()
-    k_contact, d_contact = contact_parameters(case, layout)
+    law_names, law_params, k_contact, d_contact = contact_laws(case, layout)
     sections = np.array(case.output.sections, dtype=float)
     init = initial_state or InitialState()
     n_steps = case.n_steps
@@ -90,8 +104,8 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
             wheel_offset=layout.offsets,
             wheel_dof=layout.dofs,
             wheel_static_load=layout.static_loads,
-            wheel_law=["linear"] * layout.n_wheelsets,
-            wheel_law_params=np.ascontiguousarray(np.stack([k_contact, d_contact], axis=1)),
+            wheel_law=law_names,
+            wheel_law_params=np.ascontiguousarray(law_params),
             dt=case.solver.time_step,
             beta=case.solver.newmark_beta,
             gamma=case.solver.newmark_gamma,
@@ -156,6 +170,15 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
         bending_moment_field=-ej * nodal_curvatures(system, field_u),
         track_state_displacement=field_u,
         track_state_velocity=raw["field_velocity"].reshape(raw["n_fields"], system.n_dof),
+        min_contact_force=raw["min_contact_force"],
+        min_contact_force_time=raw["min_contact_force_time"],
+        events=ContactLossEvents(
+            wheelset=raw["event_wheel"] + 1,
+            start_time=raw["event_start_time"],
+            end_time=raw["event_end_time"],
+            start_position=raw["event_start_position"],
+            ended=raw["event_ended"],
+        ),
         newton_iterations=int(raw["newton_iterations"]),
         newton_max_iterations=int(raw["newton_max_iterations"]),
         n_steps=n_steps,

@@ -12,7 +12,7 @@ pub mod shape;
 pub mod stepper;
 
 pub use contact::ContactLaw;
-pub use stepper::{simulate, Histories, InitialState, Settings, Track, Vehicles, Wheel};
+pub use stepper::{simulate, Histories, InitialState, LossEvent, Settings, Track, Vehicles, Wheel};
 
 /// Everything that can go wrong in the core.
 #[derive(Debug, Clone, PartialEq)]

@@ -114,9 +114,25 @@ pub struct Histories {
     pub field_time: Vec<f64>,
     pub field_displacement: Vec<f64>,
     pub field_velocity: Vec<f64>,
+    /// Smallest contact force of each wheel over every step [N] and when it occurred [s].
+    pub min_contact_force: Vec<f64>,
+    pub min_contact_force_time: Vec<f64>,
+    /// Contact-loss events (contact force <= 0), in order of start time.
+    pub events: Vec<LossEvent>,
     /// Newton iterations summed over all steps, and the most in one step.
     pub newton_iterations: usize,
     pub newton_max_iterations: usize,
+}
+
+/// One loss of wheel–rail contact: from the first step with `R <= 0` to the first step with
+/// `R > 0` again (`ended = false` when the run ended first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossEvent {
+    pub wheel: usize,
+    pub start_time: f64,
+    pub end_time: f64,
+    pub start_position: f64,
+    pub ended: bool,
 }
 
 /// Where a wheel is this step.
@@ -430,6 +446,9 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         field_time: vec![0.0; n_fields],
         field_displacement: vec![0.0; n_fields * n_t],
         field_velocity: vec![0.0; n_fields * n_t],
+        min_contact_force: wheels.iter().map(|w| w.static_load).collect(),
+        min_contact_force_time: vec![0.0; n_w],
+        events: Vec::new(),
         newton_iterations: 0,
         newton_max_iterations: 0,
     };
@@ -531,6 +550,19 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let mut j_hi = vec![0usize; m];
     let mut fill_band = 0usize;
     let mut z_buf = vec![0.0; m * n_t];
+    let mut f_trial = vec![0.0; m];
+    let mut f_prev = f.clone();
+    let mut in_loss = vec![false; m];
+    let mut loss_start = vec![(0.0f64, 0.0f64); m];
+    for i in 0..m {
+        let j = coupled[i];
+        let r = wheels[j].static_load + f[i];
+        h.min_contact_force[j] = r;
+        if r <= 0.0 {
+            in_loss[i] = true;
+            loss_start[i] = (0.0, set.lead_start - wheels[j].offset);
+        }
+    }
     let mut z_lo = vec![0usize; m];
     let mut z_len = vec![0usize; m];
     let mass_dia = Diagonals::from_sym(&track.mass);
@@ -651,57 +683,58 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             }
         }
 
-        // Newton iteration on the contact forces (one exact step for the linear laws)
-        let mut iters = 0;
-        loop {
-            iters += 1;
-            let mut res_max: f64 = 0.0;
+        // Newton iteration on the contact forces (one exact step for the linear laws), from a
+        // linear extrapolation of the last two steps' forces
+        if !fast_path {
             for i in 0..m {
-                let row_lo = i.saturating_sub(fill_band);
-                let row_hi = (i + fill_band).min(m.saturating_sub(1));
-                jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
-                let mut g = g0[i];
-                let mut gd = gd0[i];
-                for jj in j_lo[i]..=j_hi[i] {
-                    g += gm[i * m + jj] * f[jj];
-                    gd += hm[i * m + jj] * f[jj];
-                }
-                let e = wheels[coupled[i]].law.eval(g, gd);
-                res[i] = -(f[i] - e.force);
-                res_max = res_max.max(res[i].abs());
-                for jj in j_lo[i]..=j_hi[i] {
-                    jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
-                }
-                jac[i * m + i] += 1.0;
+                let pred = 2.0 * f[i] - f_prev[i];
+                f_prev[i] = f[i];
+                f[i] = pred;
             }
+        }
+        let mut iters = 0;
+        let mut res_max = newton_system(m, fill_band, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res, &mut jac);
+        loop {
             if !fast_path && res_max <= set.newton_tol * q_scale {
-                iters -= 1;
-                break;
-            }
-            if m > 0 {
-                if !banded_lu_solve(&mut jac, m, band, &mut res) {
-                    // a small pivot: rebuild the whole Jacobian and factor it with pivoting
-                    rebuild_jacobian(&mut jac, m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res);
-                    if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
-                        return Err(CoreError::Diverged {
-                            step,
-                            time: t,
-                            reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1),
-                        });
-                    }
-                    dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
-                }
-                for i in 0..m {
-                    f[i] += res[i];
-                }
-            }
-            if fast_path {
                 break;
             }
             if iters >= set.newton_max_iter {
                 let worst = (0..m).max_by(|&a, &b| res[a].abs().partial_cmp(&res[b].abs()).unwrap()).unwrap_or(0);
                 return Err(CoreError::NewtonFailed { step, time: t, wheel: coupled.get(worst).copied().unwrap_or(0), residual: res_max });
             }
+            iters += 1;
+            if m > 0 && !banded_lu_solve(&mut jac, m, band, &mut res) {
+                // a small pivot: rebuild the whole Jacobian and factor it with pivoting
+                rebuild_jacobian(&mut jac, m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res);
+                if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
+                    return Err(CoreError::Diverged { step, time: t, reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1) });
+                }
+                dense::lu_solve(&jac, m, &piv, &mut res, &mut work);
+            }
+            if fast_path {
+                for i in 0..m {
+                    f[i] += res[i];
+                }
+                break;
+            }
+            // backtracking line search on the largest residual (the laws are only piecewise
+            // smooth at lift-off and landing)
+            let mut alpha = 1.0;
+            let trial = loop {
+                for i in 0..m {
+                    f_trial[i] = f[i] + alpha * res[i];
+                }
+                let trial = residual_max(m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f_trial);
+                if trial < res_max || alpha < 1.0 / 64.0 {
+                    break trial;
+                }
+                alpha *= 0.5;
+            };
+            f.copy_from_slice(&f_trial);
+            if trial <= set.newton_tol * q_scale {
+                break;
+            }
+            res_max = newton_system(m, fill_band, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res, &mut jac);
         }
         h.newton_iterations += iters;
         h.newton_max_iterations = h.newton_max_iterations.max(iters);
@@ -717,6 +750,22 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             let fi = f[i];
             for (u, zz) in u_t[lo..lo + len].iter_mut().zip(&z_buf[i * n_t..i * n_t + len]) {
                 *u += fi * zz;
+            }
+        }
+        // contact-loss events (R <= 0) and the smallest contact force, at every step
+        for i in 0..m {
+            let j = coupled[i];
+            let r = wheels[j].static_load + f[i];
+            if r < h.min_contact_force[j] {
+                h.min_contact_force[j] = r;
+                h.min_contact_force_time[j] = t;
+            }
+            if r <= 0.0 && !in_loss[i] {
+                in_loss[i] = true;
+                loss_start[i] = (t, set.lead_start + v * t - wheels[j].offset);
+            } else if r > 0.0 && in_loss[i] {
+                in_loss[i] = false;
+                h.events.push(LossEvent { wheel: j, start_time: loss_start[i].0, end_time: t, start_position: loss_start[i].1, ended: true });
             }
         }
         a_v_inv.matvec(&rhs_v, &mut u_v);
@@ -745,7 +794,72 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             h.field_velocity[r * n_t..(r + 1) * n_t].copy_from_slice(&v_t);
         }
     }
+    let t_end = set.n_steps as f64 * nm.dt;
+    for i in 0..m {
+        if in_loss[i] {
+            let j = coupled[i];
+            h.events.push(LossEvent { wheel: j, start_time: loss_start[i].0, end_time: t_end, start_position: loss_start[i].1, ended: false });
+        }
+    }
+    h.events.sort_by(|a, b| a.start_time.partial_cmp(&b.start_time).unwrap().then(a.wheel.cmp(&b.wheel)));
     Ok(h)
+}
+
+/// Newton residual `-(f - F)` and Jacobian `I - F_g G - F_gd H` at `f`; returns the largest
+/// residual. Rows are cleared over `fill_band` on each side of the diagonal.
+#[allow(clippy::too_many_arguments)]
+fn newton_system(
+    m: usize,
+    fill_band: usize,
+    j_lo: &[usize],
+    j_hi: &[usize],
+    gm: &[f64],
+    hm: &[f64],
+    coupled: &[usize],
+    wheels: &[Wheel],
+    g0: &[f64],
+    gd0: &[f64],
+    f: &[f64],
+    res: &mut [f64],
+    jac: &mut [f64],
+) -> f64 {
+    let mut res_max: f64 = 0.0;
+    for i in 0..m {
+        let row_lo = i.saturating_sub(fill_band);
+        let row_hi = (i + fill_band).min(m - 1);
+        jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
+        let mut g = g0[i];
+        let mut gd = gd0[i];
+        for jj in j_lo[i]..=j_hi[i] {
+            g += gm[i * m + jj] * f[jj];
+            gd += hm[i * m + jj] * f[jj];
+        }
+        let e = wheels[coupled[i]].law.eval(g, gd);
+        res[i] = -(f[i] - e.force);
+        res_max = res_max.max(res[i].abs());
+        for jj in j_lo[i]..=j_hi[i] {
+            jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
+        }
+        jac[i * m + i] += 1.0;
+    }
+    res_max
+}
+
+/// Largest contact-force residual `|f - F(g0 + G f, gd0 + H f)|` over the coupled wheels.
+#[allow(clippy::too_many_arguments)]
+fn residual_max(m: usize, j_lo: &[usize], j_hi: &[usize], gm: &[f64], hm: &[f64], coupled: &[usize], wheels: &[Wheel], g0: &[f64], gd0: &[f64], f: &[f64]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 0..m {
+        let mut g = g0[i];
+        let mut gd = gd0[i];
+        for jj in j_lo[i]..=j_hi[i] {
+            g += gm[i * m + jj] * f[jj];
+            gd += hm[i * m + jj] * f[jj];
+        }
+        let e = wheels[coupled[i]].law.eval(g, gd);
+        worst = worst.max((f[i] - e.force).abs());
+    }
+    worst
 }
 
 /// Columns of `A_track^{-1}` at the two DOFs of one node, truncated to their support: entries
@@ -939,7 +1053,7 @@ mod tests {
         }
         let track = Track { mass, damping: damp, stiffness: stiff, element_length: l, n_elements: n_el, element_dofs };
         let vehicles = Vehicles { block_sizes: vec![1], mass: vec![30.0], damping: vec![0.0], stiffness: vec![0.0] };
-        let wheels = vec![Wheel { offset: 0.0, dof: Some(0), static_load: 3000.0, law: ContactLaw::Linear { stiffness: 2.0e7, damping: 5.0e2 } }];
+        let wheels = vec![Wheel { offset: 0.0, dof: Some(0), static_load: 3000.0, law: ContactLaw::Linear { stiffness: 2.0e7, damping: 5.0e2, static_load: 3000.0, one_sided: false } }];
         let settings = Settings {
             dt: 2e-4,
             beta: 0.25,

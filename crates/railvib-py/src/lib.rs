@@ -33,15 +33,32 @@ fn ivec_of(name: &str, a: &PyReadonlyArray1<'_, i64>) -> PyResult<Vec<i64>> {
     a.as_slice().map(|s| s.to_vec()).map_err(|_| InputError::new_err(format!("{name}: array must be C-contiguous")))
 }
 
-fn law_of(name: &str, params: &[f64], j: usize) -> PyResult<ContactLaw> {
+fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<ContactLaw> {
+    let need = |n: usize| -> PyResult<()> {
+        if params.len() < n {
+            Err(InputError::new_err(format!("wheel {j}: law '{name}' needs {n} parameters, got {}", params.len())))
+        } else {
+            Ok(())
+        }
+    };
     match name {
         "linear" => {
-            if params.len() < 2 {
-                return Err(InputError::new_err(format!("wheel {j}: law 'linear' needs 2 parameters")));
-            }
-            Ok(ContactLaw::Linear { stiffness: params[0], damping: params[1] })
+            need(3)?;
+            Ok(ContactLaw::Linear { stiffness: params[0], damping: params[1], static_load, one_sided: params[2] != 0.0 })
         }
-        other => Err(InputError::new_err(format!("wheel {j}: unknown core contact law '{other}' (allowed: 'linear')"))),
+        "power" => {
+            need(6)?;
+            Ok(ContactLaw::Power {
+                stiffness: params[0],
+                exponent: params[1],
+                damping: params[2],
+                damping_exponent: params[3],
+                static_compression: params[4],
+                static_load,
+                one_sided: params[5] != 0.0,
+            })
+        }
+        other => Err(InputError::new_err(format!("wheel {j}: unknown core contact law '{other}' (allowed: 'linear', 'power')"))),
     }
 }
 
@@ -134,7 +151,7 @@ fn simulate<'py>(
             offset: offsets[j],
             dof: if dofs[j] < 0 { None } else { Some(dofs[j] as usize) },
             static_load: loads[j],
-            law: law_of(&wheel_law[j], &row, j)?,
+            law: law_of(&wheel_law[j], &row, loads[j], j)?,
         });
     }
     let settings = Settings {
@@ -167,6 +184,12 @@ fn simulate<'py>(
     out.set_item("n_fields", h.n_fields)?;
     out.set_item("newton_iterations", h.newton_iterations)?;
     out.set_item("newton_max_iterations", h.newton_max_iterations)?;
+    let ev = &h.events;
+    out.set_item("event_wheel", PyArray1::from_vec(py, ev.iter().map(|e| e.wheel as i64).collect::<Vec<i64>>()))?;
+    out.set_item("event_start_time", PyArray1::from_vec(py, ev.iter().map(|e| e.start_time).collect::<Vec<f64>>()))?;
+    out.set_item("event_end_time", PyArray1::from_vec(py, ev.iter().map(|e| e.end_time).collect::<Vec<f64>>()))?;
+    out.set_item("event_start_position", PyArray1::from_vec(py, ev.iter().map(|e| e.start_position).collect::<Vec<f64>>()))?;
+    out.set_item("event_ended", PyArray1::from_vec(py, ev.iter().map(|e| e.ended).collect::<Vec<bool>>()))?;
     for (name, v) in [
         ("time", h.time),
         ("contact_force", h.contact_force),
@@ -185,6 +208,8 @@ fn simulate<'py>(
         ("field_time", h.field_time),
         ("field_displacement", h.field_displacement),
         ("field_velocity", h.field_velocity),
+        ("min_contact_force", h.min_contact_force),
+        ("min_contact_force_time", h.min_contact_force_time),
     ] {
         out.set_item(name, PyArray1::from_vec(py, v))?;
     }
