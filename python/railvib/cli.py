@@ -148,6 +148,43 @@ def cmd_study(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .netcdf import check_writable, write_dataset
+    from .plots import plot_sweep
+    from .sweep import onset_summary, parse_vary, run_sweep
+
+    case = _load(args.case, args.set)
+    axes = [parse_vary(v) for v in args.vary]
+    window = None
+    if args.window:
+        try:
+            a, b = (float(x) for x in args.window.split(":"))
+        except ValueError:
+            raise CaseError("--window", args.window, "must be START:END in metres, e.g. 48:70") from None
+        window = (a, b)
+    out = check_writable(args.out)
+    figure = Path(args.figure) if args.figure else out.with_suffix(".png")
+    n_runs = 1
+    for a in axes:
+        n_runs *= len(a.values)
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_runs, desc="railvib sweep", file=sys.stderr, leave=False)
+    t0 = time.perf_counter()
+    ds = run_sweep(case, axes, window=window, workers=args.workers, on_done=(lambda done, total: bar.update(1)) if bar else None)
+    if bar:
+        bar.close()
+    write_dataset(ds, out)
+    plot_sweep(ds, figure)
+    print(f"{n_runs} runs in {time.perf_counter() - t0:.1f} s; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
+    print(onset_summary(ds))
+    print(f"wrote {out}")
+    print(f"wrote {figure}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="railvib", description="Vertical train-track vibrations (Lalewicz & Bryja 2021 model).")
     sub = p.add_subparsers(dest="command", required=True)
@@ -167,6 +204,16 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("result", help="result file (NetCDF)")
     pl.add_argument("--out", required=True, help="folder for the PNG figures")
     pl.set_defaults(func=cmd_plot)
+
+    w = sub.add_parser("sweep", help="run a grid of cases in parallel (speed studies)")
+    w.add_argument("case", help="case file (TOML)")
+    w.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP|V1,V2", help="a swept key, e.g. train.speed=40:140:5 or contact.law=linear-hertz,hertz (repeatable)")
+    w.add_argument("--out", default="sweep.nc", help="sweep dataset (NetCDF), default sweep.nc")
+    w.add_argument("--figure", help="figure file (PNG), default next to --out")
+    w.add_argument("--window", metavar="START:END", help="track window [m] for the metrics (default: around the stiffness step, else the whole track)")
+    w.add_argument("--workers", type=int, help="parallel runs (default: all cores)")
+    w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case entry (repeatable)")
+    w.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("study", help="run a shipped study")
     s.add_argument("name", help="study name: stiffness-step")

@@ -187,3 +187,37 @@ def plot_model_sketch(out: str | Path) -> Path:
     d = Path(out)
     d.parent.mkdir(parents=True, exist_ok=True)
     return _save(fig, d)
+
+
+def plot_sweep(ds, path: str | Path) -> Path:
+    """Sweep metrics against the first numeric axis (the speed when swept), one line per
+    combination of the other axes (e.g. per contact law); worst wheelset of the train."""
+    import itertools
+
+    plt = _plt()
+    axes = [d for d in ds["peak_max_percent"].dims if d != "wheelset"]
+    numeric = [d for d in axes if np.issubdtype(ds[d].dtype, np.number)]
+    xdim = "train.speed" if "train.speed" in axes else (numeric[0] if numeric else axes[0])
+    others = [d for d in axes if d != xdim]
+    fig, axs = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    combos = list(itertools.product(*[ds[d].values for d in others])) if others else [()]
+    for combo in combos:
+        sel = dict(zip(others, combo))
+        label = ", ".join(f"{v}" for v in combo) or None
+        sub = ds.sel(sel) if sel else ds
+        x = sub[xdim].values
+        axs[0].plot(x, sub["peak_max_percent"].max("wheelset"), "o-", ms=3, label=label)
+        axs[1].plot(x, sub["peak_min_percent"].min("wheelset"), "o-", ms=3, label=label)
+        axs[2].plot(x, 1e3 * sub["contact_loss_duration"].sum("wheelset"), "o-", ms=3, label=label)
+    axs[0].set_ylabel("max contact force [% static]")
+    axs[1].set_ylabel("min contact force [% static]")
+    axs[1].axhline(0.0, color="k", lw=0.6)
+    axs[2].set_ylabel("contact loss, all wheelsets [ms]")
+    axs[2].set_xlabel(xdim + (" [m/s]" if xdim == "train.speed" else ""))
+    axs[0].set_title(f"Sweep: window {ds.attrs.get('window_start_m', 0):g}-{ds.attrs.get('window_end_m', 0):g} m, worst wheelset")
+    for a in axs:
+        a.grid(alpha=0.3)
+    if combos[0]:
+        axs[0].legend(fontsize=8)
+    p = Path(path)
+    return _save(fig, p)
