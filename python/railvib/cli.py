@@ -46,7 +46,8 @@ def _summary(result) -> str:
         f"({1e6 * result.solver_seconds / max(result.n_steps, 1):.2f} us/step)",
         f"contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
         f"max {pct.max():.2f} (wheelset {pct.max(0).argmax() + 1})",
-        f"Newton iterations per step: mean {result.newton_iterations / max(result.n_steps, 1):.2f}, max {result.newton_max_iterations}",
+        f"Newton iterations per step: mean {result.newton_iterations / max(result.n_steps, 1):.2f}, max {result.newton_max_iterations}"
+        + (f" ({result.fallback_steps} lift-off/landing steps by the Gauss-Seidel fallback)" if result.fallback_steps else ""),
         result.contact_loss_summary(),
     ]
     return "\n".join(lines)

@@ -86,6 +86,7 @@ def result_to_dataset(result):
             "n_dof": result.n_dof,
             "newton_iterations": result.newton_iterations,
             "newton_max_iterations_per_step": result.newton_max_iterations,
+            "contact_fallback_steps": result.fallback_steps,
             "one_sided_contact": int(case.contact.one_sided),
             "solver_seconds": result.solver_seconds,
             "conventions": "SI units; displacements positive downward; x along the track from the start of the deformable section",

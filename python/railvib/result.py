@@ -73,6 +73,7 @@ class Result:
     events: ContactLossEvents
     newton_iterations: int = 0
     newton_max_iterations: int = 0
+    fallback_steps: int = 0  # steps solved by the Gauss-Seidel fallback (lift-off/landing)
     n_steps: int = 0
     n_dof: int = 0
     solver_seconds: float = 0.0

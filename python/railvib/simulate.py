@@ -180,6 +180,7 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
             ended=raw["event_ended"],
         ),
         newton_iterations=int(raw["newton_iterations"]),
+        fallback_steps=int(raw["fallback_steps"]),
         newton_max_iterations=int(raw["newton_max_iterations"]),
         n_steps=n_steps,
         n_dof=system.n_dof + n_v,

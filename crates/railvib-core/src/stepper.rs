@@ -119,6 +119,8 @@ pub struct Histories {
     pub min_contact_force_time: Vec<f64>,
     /// Contact-loss events (contact force <= 0), in order of start time.
     pub events: Vec<LossEvent>,
+    /// Steps whose contact forces needed the Gauss-Seidel fallback.
+    pub fallback_steps: usize,
     /// Newton iterations summed over all steps, and the most in one step.
     pub newton_iterations: usize,
     pub newton_max_iterations: usize,
@@ -449,6 +451,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         min_contact_force: wheels.iter().map(|w| w.static_load).collect(),
         min_contact_force_time: vec![0.0; n_w],
         events: Vec::new(),
+        fallback_steps: 0,
         newton_iterations: 0,
         newton_max_iterations: 0,
     };
@@ -693,14 +696,28 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             }
         }
         let mut iters = 0;
+        let mut stalled = false;
         let mut res_max = newton_system(m, fill_band, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res, &mut jac);
         loop {
             if !fast_path && res_max <= set.newton_tol * q_scale {
                 break;
             }
-            if iters >= set.newton_max_iter {
-                let worst = (0..m).max_by(|&a, &b| res[a].abs().partial_cmp(&res[b].abs()).unwrap()).unwrap_or(0);
-                return Err(CoreError::NewtonFailed { step, time: t, wheel: coupled.get(worst).copied().unwrap_or(0), residual: res_max });
+            if iters >= set.newton_max_iter || stalled {
+                // Newton stalls where a law is discontinuous (a damped linear spring landing)
+                // or cycles between lift-off states: fall back to safeguarded Gauss-Seidel,
+                // which brackets each wheel's force (its residual increases with its force).
+                let tol_f = set.newton_tol * q_scale;
+                match gauss_seidel(m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &mut f, tol_f) {
+                    Ok(sweeps) => {
+                        iters += sweeps;
+                        h.fallback_steps += 1;
+                        break;
+                    }
+                    Err(_) => {
+                        let worst = (0..m).max_by(|&a, &b| res[a].abs().partial_cmp(&res[b].abs()).unwrap()).unwrap_or(0);
+                        return Err(CoreError::NewtonFailed { step, time: t, wheel: coupled.get(worst).copied().unwrap_or(0), residual: res_max });
+                    }
+                }
             }
             iters += 1;
             if m > 0 && !banded_lu_solve(&mut jac, m, band, &mut res) {
@@ -730,7 +747,10 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                 }
                 alpha *= 0.5;
             };
-            f.copy_from_slice(&f_trial);
+            stalled = trial >= res_max;
+            if !stalled {
+                f.copy_from_slice(&f_trial);
+            }
             if trial <= set.newton_tol * q_scale {
                 break;
             }
@@ -843,6 +863,83 @@ fn newton_system(
         jac[i * m + i] += 1.0;
     }
     res_max
+}
+
+/// Nonlinear Gauss-Seidel over the wheels: each wheel's force solves its own equation with
+/// the others fixed, by Newton steps kept inside a bracket `[-Q, hi]` (bisection when a step
+/// leaves it). A wheel's residual `f - F` is increasing in its own force (more force
+/// compresses the contact less), so the bracket always holds a root, or the point where a
+/// discontinuous law jumps across zero. Returns the number of sweeps.
+#[allow(clippy::too_many_arguments)]
+fn gauss_seidel(
+    m: usize,
+    j_lo: &[usize],
+    j_hi: &[usize],
+    gm: &[f64],
+    hm: &[f64],
+    coupled: &[usize],
+    wheels: &[Wheel],
+    g0: &[f64],
+    gd0: &[f64],
+    f: &mut [f64],
+    tol: f64,
+) -> Result<usize, ()> {
+    for sweep in 1..=500 {
+        let mut change: f64 = 0.0;
+        for i in 0..m {
+            let law = wheels[coupled[i]].law;
+            let q = wheels[coupled[i]].static_load;
+            let (mut g_rest, mut gd_rest) = (g0[i], gd0[i]);
+            for jj in j_lo[i]..=j_hi[i] {
+                if jj != i {
+                    g_rest += gm[i * m + jj] * f[jj];
+                    gd_rest += hm[i * m + jj] * f[jj];
+                }
+            }
+            let (gii, hii) = (gm[i * m + i], hm[i * m + i]);
+            let r = |x: f64| {
+                let e = law.eval(g_rest + gii * x, gd_rest + hii * x);
+                (x - e.force, 1.0 - e.d_force_d_compression * gii - e.d_force_d_rate * hii)
+            };
+            let mut lo = -q;
+            let (r_lo, _) = r(lo);
+            let mut hi = lo.max(lo - r_lo);
+            let mut r_hi = r(hi).0;
+            let mut expand = 0;
+            while r_hi < 0.0 && expand < 60 {
+                hi = hi + (hi - lo).max(q);
+                r_hi = r(hi).0;
+                expand += 1;
+            }
+            if r_lo > 0.0 || r_hi < 0.0 {
+                return Err(());
+            }
+            let mut x = f[i].clamp(lo, hi);
+            for _ in 0..200 {
+                let (rx, dr) = r(x);
+                if rx.abs() <= tol {
+                    break;
+                }
+                if rx < 0.0 {
+                    lo = x;
+                } else {
+                    hi = x;
+                }
+                if hi - lo <= tol {
+                    x = 0.5 * (lo + hi);
+                    break;
+                }
+                let newton = x - rx / dr;
+                x = if dr > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            }
+            change = change.max((x - f[i]).abs());
+            f[i] = x;
+        }
+        if change <= tol {
+            return Ok(sweep);
+        }
+    }
+    Err(())
 }
 
 /// Largest contact-force residual `|f - F(g0 + G f, gd0 + H f)|` over the coupled wheels.

@@ -184,6 +184,7 @@ fn simulate<'py>(
     out.set_item("n_fields", h.n_fields)?;
     out.set_item("newton_iterations", h.newton_iterations)?;
     out.set_item("newton_max_iterations", h.newton_max_iterations)?;
+    out.set_item("fallback_steps", h.fallback_steps)?;
     let ev = &h.events;
     out.set_item("event_wheel", PyArray1::from_vec(py, ev.iter().map(|e| e.wheel as i64).collect::<Vec<i64>>()))?;
     out.set_item("event_start_time", PyArray1::from_vec(py, ev.iter().map(|e| e.start_time).collect::<Vec<f64>>()))?;
