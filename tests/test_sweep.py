@@ -1,0 +1,66 @@
+"""Speed sweeps: grid, metrics, onset speed, parallel runs, command line and bad input."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import railvib
+from railvib import CaseError
+from railvib.sweep import parse_vary, run_metrics, run_sweep
+
+
+@pytest.fixture(scope="module")
+def short_case():
+    return railvib.example_case().with_overrides({"contact.one_sided": True, "output.field_every": 0})
+
+
+def test_parse_vary():
+    assert parse_vary("train.speed=40:60:10").values == (40.0, 50.0, 60.0)
+    assert parse_vary("train.speed=40:45:10").values == (40.0,)
+    assert parse_vary("contact.law=hertz,linear-hertz").values == ("hertz", "linear-hertz")
+    assert parse_vary("solver.time_step=1e-4,5e-5").values == (1e-4, 5e-5)
+    for bad, msg in (("train.speed=60:40:5", "empty range"), ("train.speed=40:60:0", "step"), ("train.speed=a:b:c", "numbers"), ("train.speed", "KEY="), ("contact.law=", "needs")):
+        with pytest.raises(CaseError, match=msg):
+            parse_vary(bad)
+
+
+def test_unknown_vary_key_is_reported(short_case):
+    with pytest.raises(CaseError, match="--vary train.sped"):
+        run_sweep(short_case, [parse_vary("train.sped=40:60:10")])
+    with pytest.raises(CaseError, match="contact.law"):
+        run_sweep(short_case, [parse_vary("contact.law=hertz,nope")])
+
+
+def test_sweep_grid_metrics_and_onset(short_case):
+    axes = [parse_vary("train.speed=170:230:30"), parse_vary("contact.law=linear-hertz,hertz-lankarani-nikravesh")]
+    ds = run_sweep(short_case, axes, workers=2)
+    assert ds["peak_max_percent"].dims == ("train.speed", "contact.law", "wheelset")
+    assert ds.sizes["train.speed"] == 3 and ds.sizes["wheelset"] == 12
+    # metrics agree with a single run
+    single = railvib.simulate(short_case.with_overrides({"train.speed": 200.0, "contact.law": "hertz-lankarani-nikravesh"}))
+    m = run_metrics(single, (48.0, 70.0))
+    sel = ds.sel({"train.speed": 200.0, "contact.law": "hertz-lankarani-nikravesh"})
+    np.testing.assert_allclose(sel["peak_min_percent"].values, m["peak_min_percent"])
+    # contact is lost at 230 m/s but not at 170 m/s, for both laws
+    loss = (ds["contact_loss_count"] > 0).any("wheelset")
+    assert not loss.sel({"train.speed": 170.0}).any() and loss.sel({"train.speed": 230.0}).all()
+    onset = ds["contact_loss_onset_speed"]
+    assert set(onset.values) <= {200.0, 230.0}
+    assert (ds["contact_loss_duration"].sel({"train.speed": 230.0}) >= 0).all()
+
+
+def test_sweep_command_line(tmp_path):
+    subprocess.run([sys.executable, "-m", "railvib", "example", "stiffness-step", "--out", "c.toml"], cwd=tmp_path, check=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=190:230:20", "--vary", "contact.law=linear-hertz,hertz", "--set", "contact.one_sided=true", "--set", "output.field_every=0", "--out", "s.nc"],
+        cwd=tmp_path, capture_output=True, text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "contact.law = hertz" in proc.stdout and "m/s" in proc.stdout
+    ds = xr.load_dataset(tmp_path / "s.nc")
+    assert "contact_loss_onset_speed" in ds and (tmp_path / "s.png").exists()
+    bad = subprocess.run([sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=90:40:5"], cwd=tmp_path, capture_output=True, text=True)
+    assert bad.returncode == 2 and "empty range" in bad.stderr and "Traceback" not in bad.stderr
