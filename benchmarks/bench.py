@@ -96,6 +96,8 @@ def main():
     rows = []
     for law in sorted(railvib.CONTACT_LAWS):
         rows.append(row("reference", base.with_contact_law(law), args.repeat))
+    for law in sorted(railvib.CONTACT_LAWS):
+        rows.append(row("reference, one-sided", base.with_overrides({"contact.law": law, "contact.one_sided": True}), args.repeat))
     scaling = []
     for length in (100.0, 400.0, 1600.0):
         scaling.append(("track length", f"{length:g} m", full_train_case(base, length=length, vehicles=3, element_length=0.5, dt=1e-4, steps=args.steps)))
@@ -114,11 +116,11 @@ def main():
     cli = cli_seconds()
 
     print(f"railvib {railvib.__version__} on {platform.processor() or platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} CPUs")
-    head = f"{'case':28s} {'law':20s} {'DOF':>6s} {'wheels':>6s} {'steps':>6s} {'solver s':>9s} {'us/step':>9s} {'us/DOF-step':>12s}"
+    head = f"{'case':28s} {'law':34s} {'DOF':>6s} {'wheels':>6s} {'steps':>6s} {'solver s':>9s} {'us/step':>9s} {'us/DOF-step':>12s} {'Newton':>7s}"
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['case']:28s} {r['law']:20s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f}")
+        print(f"{r['case']:28s} {r['law']:34s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f} {r['newton_iterations_per_step']:7.2f}")
     for law, mb in memory.items():
         print(f"peak memory, reference case, {law}: {mb:.0f} MB")
     print(f"whole CLI run of the reference case (railvib run, incl. start-up and NetCDF): {cli:.2f} s")

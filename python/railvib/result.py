@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,7 +77,6 @@ class Result:
     n_steps: int = 0
     n_dof: int = 0
     solver_seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     @property
     def wheelset_position(self) -> np.ndarray:

@@ -86,118 +86,6 @@ pub fn matvec2(a: &SymBand, x: &[f64], b: &SymBand, z: &[f64], y: &mut [f64]) {
     }
 }
 
-/// A banded matrix stored by full rows: row `i` holds `A[i, i-p..=i+p]` in `2p + 1` slots
-/// (slots outside the matrix are zero). Used for the right-hand-side products of the time loop.
-#[derive(Clone, Debug)]
-pub struct FullBand {
-    pub n: usize,
-    pub p: usize,
-    pub data: Vec<f64>,
-}
-
-impl FullBand {
-    pub fn from_sym(a: &SymBand) -> Self {
-        let (n, p) = (a.n, a.p);
-        let w = 2 * p + 1;
-        let mut data = vec![0.0; n * w];
-        for i in 0..n {
-            for k in 0..w {
-                let j = i as isize + k as isize - p as isize;
-                if j >= 0 && (j as usize) < n {
-                    data[i * w + k] = a.get(i, j as usize);
-                }
-            }
-        }
-        FullBand { n, p, data }
-    }
-}
-
-/// `y = A x + B z` for two full-row banded matrices of the same shape.
-pub fn matvec2_full(a: &FullBand, x: &[f64], b: &FullBand, z: &[f64], y: &mut [f64]) {
-    if a.p == 3 {
-        matvec2_fixed::<3, 7>(a, x, b, z, y)
-    } else {
-        let (n, p) = (a.n, a.p);
-        let w = 2 * p + 1;
-        for i in 0..n {
-            let mut acc = 0.0;
-            for k in 0..w {
-                let j = i as isize + k as isize - p as isize;
-                if j >= 0 && (j as usize) < n {
-                    acc += a.data[i * w + k] * x[j as usize] + b.data[i * w + k] * z[j as usize];
-                }
-            }
-            y[i] = acc;
-        }
-    }
-}
-
-fn matvec2_fixed<const P: usize, const W: usize>(a: &FullBand, x: &[f64], b: &FullBand, z: &[f64], y: &mut [f64]) {
-    let n = a.n;
-    let edge = |i: usize, y: &mut [f64]| {
-        let mut acc = 0.0;
-        for k in 0..W {
-            let j = i as isize + k as isize - P as isize;
-            if j >= 0 && (j as usize) < n {
-                acc += a.data[i * W + k] * x[j as usize] + b.data[i * W + k] * z[j as usize];
-            }
-        }
-        y[i] = acc;
-    };
-    if n < 2 * P + 1 {
-        for i in 0..n {
-            edge(i, y);
-        }
-        return;
-    }
-    for i in 0..P {
-        edge(i, y);
-    }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports FMA, checked just above.
-            unsafe { band_rows_fma::<P, W>(&a.data, x, &b.data, z, y, P, n - P) };
-        } else {
-            band_rows::<P, W>(&a.data, x, &b.data, z, y, P, n - P);
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    band_rows::<P, W>(&a.data, x, &b.data, z, y, P, n - P);
-    for i in n - P..n {
-        edge(i, y);
-    }
-}
-
-macro_rules! band_rows_body {
-    ($a:expr, $x:expr, $b:expr, $z:expr, $y:expr, $from:expr, $to:expr, $fma:expr) => {{
-        let fma = $fma;
-        for i in $from..$to {
-            let ra: &[f64; W] = $a[i * W..i * W + W].try_into().unwrap();
-            let rb: &[f64; W] = $b[i * W..i * W + W].try_into().unwrap();
-            let xs: &[f64; W] = $x[i - P..i - P + W].try_into().unwrap();
-            let zs: &[f64; W] = $z[i - P..i - P + W].try_into().unwrap();
-            // two independent accumulators shorten the dependency chain
-            let (mut s0, mut s1) = (0.0f64, 0.0f64);
-            for k in 0..W {
-                s0 = fma(ra[k], xs[k], s0);
-                s1 = fma(rb[k], zs[k], s1);
-            }
-            $y[i] = s0 + s1;
-        }
-    }};
-}
-
-fn band_rows<const P: usize, const W: usize>(a: &[f64], x: &[f64], b: &[f64], z: &[f64], y: &mut [f64], from: usize, to: usize) {
-    band_rows_body!(a, x, b, z, y, from, to, |p: f64, q: f64, r: f64| p * q + r)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "fma")]
-unsafe fn band_rows_fma<const P: usize, const W: usize>(a: &[f64], x: &[f64], b: &[f64], z: &[f64], y: &mut [f64], from: usize, to: usize) {
-    band_rows_body!(a, x, b, z, y, from, to, |p: f64, q: f64, r: f64| p.mul_add(q, r))
-}
-
 /// Cholesky factor `A = L L^T` of a symmetric positive definite banded matrix.
 #[derive(Clone, Debug)]
 pub struct BandCholesky {
@@ -399,18 +287,11 @@ mod tests {
     }
 
     #[test]
-    fn full_band_product_and_p3_solve_agree_with_generic_code() {
+    fn p3_solve_agrees_with_generic_code() {
         let a = spd(30, 3);
-        let b = a.add_scaled(0.5, &spd(30, 3));
         let x: Vec<f64> = (0..30).map(|i| (i as f64).cos()).collect();
-        let z: Vec<f64> = (0..30).map(|i| (i as f64 * 0.3).sin()).collect();
         let mut y1 = vec![0.0; 30];
-        let mut y2 = vec![0.0; 30];
-        matvec2(&a, &x, &b, &z, &mut y1);
-        matvec2_full(&FullBand::from_sym(&a), &x, &FullBand::from_sym(&b), &z, &mut y2);
-        for i in 0..30 {
-            assert!((y1[i] - y2[i]).abs() < 1e-13);
-        }
+        a.matvec(&x, &mut y1);
         let f = BandCholesky::factor(&a, "a").unwrap();
         let mut s1 = y1.clone();
         let mut s2 = y1.clone();

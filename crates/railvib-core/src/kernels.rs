@@ -1,6 +1,8 @@
 //! The O(n) kernels of the time loop, compiled twice: for AVX2+FMA (picked at run time when
 //! the CPU has them) and for the baseline instruction set.
 
+use crate::newmark::Newmark;
+
 /// Banded matrices stored by diagonals: `diag[k][i] = A[i, i + k - p]` (zero outside).
 #[derive(Clone, Debug)]
 pub struct Diagonals {
@@ -72,19 +74,8 @@ pub fn matvec2_dia(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [
     dia_body(a, x, b, z, y, |p, q, r| p * q + r)
 }
 
-/// Newmark coefficients used by [`newmark_update`].
-#[derive(Clone, Copy, Debug)]
-pub struct UpdateCoefficients {
-    pub a0: f64,
-    pub a1: f64,
-    pub a2: f64,
-    pub a3: f64,
-    pub a4: f64,
-    pub a5: f64,
-}
-
 #[inline(always)]
-fn update_body(c: UpdateCoefficients, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
+fn update_body(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
     let n = u.len();
     let (v, a, hacc, hvel) = (&mut v[..n], &mut a[..n], &mut hacc[..n], &mut hvel[..n]);
     for i in 0..n {
@@ -100,14 +91,14 @@ fn update_body(c: UpdateCoefficients, u: &[f64], v: &mut [f64], a: &mut [f64], h
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn update_avx2(c: UpdateCoefficients, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
+unsafe fn update_avx2(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
     update_body(c, u, v, a, hacc, hvel)
 }
 
 /// With the new displacements `u` and the history terms of the step just solved in
 /// `hacc`, `hvel`: set the new accelerations and velocities, then overwrite `hacc`, `hvel`
 /// with the history terms of the next step.
-pub fn newmark_update(c: UpdateCoefficients, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
+pub fn newmark_update(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
@@ -152,12 +143,11 @@ mod tests {
     #[test]
     fn update_matches_newmark_formulas() {
         let nm = crate::newmark::Newmark::new(1e-3, 0.25, 0.5).unwrap();
-        let c = UpdateCoefficients { a0: nm.a0, a1: nm.a1, a2: nm.a2, a3: nm.a3, a4: nm.a4, a5: nm.a5 };
         let (u0, v0, a0) = (0.1, -0.2, 3.0);
         let (ha, hv) = nm.history(u0, v0, a0);
         let u1 = 0.1004;
         let (mut v, mut a, mut hacc, mut hvel) = ([v0], [a0], [ha], [hv]);
-        newmark_update(c, &[u1], &mut v, &mut a, &mut hacc, &mut hvel);
+        newmark_update(&nm, &[u1], &mut v, &mut a, &mut hacc, &mut hvel);
         // Newmark: v1 = v0 + dt((1-g) a0 + g a1), u1 = u0 + dt v0 + dt^2((1/2-b) a0 + b a1)
         let dt = 1e-3;
         assert!((u1 - (u0 + dt * v0 + dt * dt * (0.25 * a0 + 0.25 * a[0]))).abs() < 1e-14);

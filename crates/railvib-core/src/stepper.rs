@@ -18,7 +18,7 @@
 //! `dW/dt = dw/dt + v dw/dx`, so the visco-elastic law gives non-symmetric coupling.
 
 use crate::banded::{matvec2, BandCholesky, SymBand};
-use crate::kernels::{matvec2_dia, newmark_update, Diagonals, UpdateCoefficients};
+use crate::kernels::{matvec2_dia, newmark_update, Diagonals};
 use crate::contact::ContactLaw;
 use crate::dense;
 use crate::newmark::Newmark;
@@ -570,7 +570,6 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let mut z_len = vec![0usize; m];
     let mass_dia = Diagonals::from_sym(&track.mass);
     let damp_dia = Diagonals::from_sym(&track.damping);
-    let coef = UpdateCoefficients { a0: nm.a0, a1: nm.a1, a2: nm.a2, a3: nm.a3, a4: nm.a4, a5: nm.a5 };
     for i in 0..n_t {
         let (ha, hv) = nm.history(u_t[i], v_t[i], a_t[i]);
         hacc_t[i] = ha;
@@ -790,7 +789,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         }
         a_v_inv.matvec(&rhs_v, &mut u_v);
         // new track velocities and accelerations; hacc_t, hvel_t become the next step's history
-        newmark_update(coef, &u_t, &mut v_t, &mut a_t, &mut hacc_t, &mut hvel_t);
+        newmark_update(&nm, &u_t, &mut v_t, &mut a_t, &mut hacc_t, &mut hvel_t);
         for i in 0..n_v {
             a_v[i] = nm.a0 * u_v[i] + hacc_v[i];
             v_v[i] = nm.a1 * u_v[i] + hvel_v[i];
