@@ -10,24 +10,31 @@ from pathlib import Path
 from .errors import CaseError, OutputError, RailvibError
 
 
-class _Progress:
-    """Stage progress on a terminal (stderr), silent otherwise."""
+class _StepBar:
+    """A time-step progress bar on a terminal (stderr), silent otherwise."""
 
-    def __init__(self, total: int, desc: str):
+    def __init__(self, desc: str):
         self.bar = None
-        if sys.stderr.isatty():
+        self.desc = desc
+        self.enabled = sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=desc, file=sys.stderr, leave=False, bar_format="{desc}: {n_fmt}/{total_fmt} {postfix}")
-
-    def step(self, what: str) -> None:
-        if self.bar is not None:
-            self.bar.set_postfix_str(what)
-            self.bar.update(1)
+            self.bar = tqdm(total=total, desc=self.desc, unit="step", unit_scale=True, file=sys.stderr, leave=False)
+        self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+            self.bar = None
+
+    @property
+    def callback(self):
+        return self if self.enabled else None
 
 
 def _load(path: str, sets: list[str]):
@@ -71,15 +78,14 @@ def cmd_run(args) -> int:
     from .netcdf import check_writable, write_result
     from .simulate import simulate
 
-    progress = _Progress(3, "railvib run")
     case = _load(args.case, args.set)
     check_writable(args.out)
-    progress.step("case loaded; integrating")
-    result = simulate(case)
-    progress.step("writing result")
+    bar = _StepBar("railvib run")
+    try:
+        result = simulate(case, progress=bar.callback)
+    finally:
+        bar.close()
     write_result(result, args.out)
-    progress.step("done")
-    progress.close()
     print(_summary(result))
     print(f"wrote {args.out}")
     return 0
@@ -119,16 +125,17 @@ def cmd_study(args) -> int:
         # record the first node past the step
         section = x_step + case.track.element_length
         case = case.with_overrides({"output.sections": list(case.output.sections) + [section]})
-    progress = _Progress(2 * len(STUDY_LAWS) + 1, "railvib study")
     results, datasets = {}, {}
     for law in STUDY_LAWS:
         t0 = time.perf_counter()
-        res = simulate(case.with_contact_law(law))
-        progress.step(f"{law} simulated")
+        bar = _StepBar(f"railvib study: {law}")
+        try:
+            res = simulate(case.with_contact_law(law), progress=bar.callback)
+        finally:
+            bar.close()
         results[law] = res
         path = write_result(res, out / f"{law}.nc")
         datasets[law] = res.to_xarray()
-        progress.step(f"{law} written")
         print(f"{law}: solver {res.solver_seconds:.3f} s, run {time.perf_counter() - t0:.3f} s -> {path}")
     rows = peak_table(results, x_step, STUDY_WHEELSETS)
     (out / "peaks.csv").write_text(rows_to_csv(rows), encoding="utf-8")
@@ -141,8 +148,6 @@ def cmd_study(args) -> int:
     )
     (out / "peaks.md").write_text(md, encoding="utf-8")
     files = plot_comparison(datasets, out, wheelsets=STUDY_WHEELSETS, section=section, x_step=x_step)
-    progress.step("figures written")
-    progress.close()
     print(md)
     for f in files:
         print(f"wrote {f}")

@@ -75,8 +75,28 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
+def _run_core(kwargs: dict, n_steps: int, progress):
+    """Call the core; with ``progress(done, total)`` the core runs in a worker thread (it
+    releases the GIL) while this thread reports its step counter."""
+    if progress is None:
+        return _core.simulate(**kwargs)
+    from concurrent.futures import ThreadPoolExecutor, wait
+
+    counter = _core.Progress()
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        future = pool.submit(_core.simulate, progress=counter, **kwargs)
+        while not wait([future], timeout=0.1).done:
+            progress(counter.steps(), n_steps)
+        raw = future.result()
+    progress(n_steps, n_steps)
+    return raw
+
+
+def simulate(case: Case, initial_state: InitialState | None = None, progress=None) -> Result:
     """Run one case and return its :class:`~railvib.result.Result`.
+
+    ``progress``, if given, is called as ``progress(steps_done, total_steps)`` about ten
+    times a second while the time loop runs.
 
     Raises :class:`~railvib.errors.CaseError` for invalid input and
     :class:`~railvib.errors.DivergenceError` when the response blows up.
@@ -90,7 +110,7 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
     n_steps = case.n_steps
     t0 = _time.perf_counter()
     try:
-        raw = _core.simulate(
+        kwargs = dict(
             track_mass=system.mass.ravel(),
             track_damping=system.damping.ravel(),
             track_stiffness=system.stiffness.ravel(),
@@ -123,6 +143,7 @@ def simulate(case: Case, initial_state: InitialState | None = None) -> Result:
             init_vehicle_u=_vector("vehicle_displacement", init.vehicle_displacement, layout.n_dof),
             init_vehicle_v=_vector("vehicle_velocity", init.vehicle_velocity, layout.n_dof),
         )
+        raw = _run_core(kwargs, n_steps, progress)
     except _core.DivergedError as exc:
         raise DivergenceError(f"{exc}; try a smaller solver.time_step or check the case parameters") from None
     except _core.NewtonError as exc:

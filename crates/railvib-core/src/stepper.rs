@@ -81,6 +81,8 @@ pub struct Settings {
     pub newton_max_iter: usize,
     /// A displacement larger than this [m] anywhere is taken as divergence.
     pub divergence_limit: f64,
+    /// Steps done so far, updated every 256 steps, for a progress display in another thread.
+    pub progress: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
 }
 
 /// Initial displacements and velocities (accelerations follow from the equations of motion).
@@ -800,6 +802,11 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                 return Err(CoreError::Diverged { step, time: t, reason: format!("a displacement reached {worst:e} m (limit {:e} m)", set.divergence_limit) });
             }
         }
+        if step % 256 == 0 {
+            if let Some(p) = &set.progress {
+                p.store(step as u64, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
         if step % every == 0 {
             for (i, &j) in coupled.iter().enumerate() {
                 f_all[j] = f[i];
@@ -812,6 +819,9 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             h.field_displacement[r * n_t..(r + 1) * n_t].copy_from_slice(&u_t);
             h.field_velocity[r * n_t..(r + 1) * n_t].copy_from_slice(&v_t);
         }
+    }
+    if let Some(p) = &set.progress {
+        p.store(set.n_steps as u64, std::sync::atomic::Ordering::Relaxed);
     }
     let t_end = set.n_steps as f64 * nm.dt;
     for i in 0..m {
@@ -1163,6 +1173,7 @@ mod tests {
             newton_tol: 1e-12,
             newton_max_iter: 10,
             divergence_limit: 1.0,
+            progress: None,
         };
         (track, vehicles, wheels, settings)
     }

@@ -8,12 +8,33 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use railvib_core::banded::SymBand;
 use railvib_core::{ContactLaw, CoreError, InitialState, Settings, Track, Vehicles, Wheel};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 create_exception!(_core, CoreFailure, PyRuntimeError, "Base class of errors raised by the railvib core.");
 create_exception!(_core, InputError, CoreFailure, "An array passed to the core is malformed.");
 create_exception!(_core, MatrixError, CoreFailure, "A system matrix is singular or not positive definite.");
 create_exception!(_core, DivergedError, CoreFailure, "The simulation diverged.");
 create_exception!(_core, NewtonError, CoreFailure, "The contact Newton iteration failed to converge.");
+
+/// A step counter that the core updates while it runs; read it from another thread.
+#[pyclass(frozen)]
+struct Progress {
+    steps: Arc<AtomicU64>,
+}
+
+#[pymethods]
+impl Progress {
+    #[new]
+    fn new() -> Self {
+        Progress { steps: Arc::new(AtomicU64::new(0)) }
+    }
+
+    /// Time steps completed so far.
+    fn steps(&self) -> u64 {
+        self.steps.load(Ordering::Relaxed)
+    }
+}
 
 fn to_py(e: CoreError) -> PyErr {
     let msg = e.to_string();
@@ -69,7 +90,7 @@ fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<Co
     wheel_offset, wheel_dof, wheel_static_load, wheel_law, wheel_law_params,
     dt, beta, gamma, n_steps, speed, lead_start, every, sections, field_every,
     newton_tol, newton_max_iter, divergence_limit,
-    init_track_u, init_track_v, init_vehicle_u, init_vehicle_v))]
+    init_track_u, init_track_v, init_vehicle_u, init_vehicle_v, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -104,6 +125,7 @@ fn simulate<'py>(
     init_track_v: PyReadonlyArray1<'py, f64>,
     init_vehicle_u: PyReadonlyArray1<'py, f64>,
     init_vehicle_v: PyReadonlyArray1<'py, f64>,
+    progress: Option<PyRef<'py, Progress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = half_bandwidth;
     let mass = vec_of("track_mass", &track_mass)?;
@@ -167,6 +189,7 @@ fn simulate<'py>(
         newton_tol,
         newton_max_iter,
         divergence_limit,
+        progress: progress.map(|p| p.steps.clone()),
     };
     let init = InitialState {
         track_u: vec_of("init_track_u", &init_track_u)?,
@@ -220,6 +243,7 @@ fn simulate<'py>(
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_class::<Progress>()?;
     let py = m.py();
     m.add("CoreFailure", py.get_type::<CoreFailure>())?;
     m.add("InputError", py.get_type::<InputError>())?;
