@@ -140,7 +140,7 @@ def cmd_study(args) -> int:
     rows = peak_table(results, x_step, STUDY_WHEELSETS)
     (out / "peaks.csv").write_text(rows_to_csv(rows), encoding="utf-8")
     md = (
-        f"# Contact-force extremes after the stiffness step at x = {x_step:g} m\n\n"
+        f"# Contact-force extremes at the stiffness step at x = {x_step:g} m\n\n"
         f"Contact force in % of the static wheelset load (100 % = static): the three successive extremes "
         f"(up before the step, down, up after it) as the wheelset crosses the step; positions are the "
         f"wheelset's. v = {case.train.speed:g} m/s, "
