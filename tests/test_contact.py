@@ -41,3 +41,13 @@ def test_explicit_parameters_override_the_formulas(reference_case):
     res = railvib.simulate(case)
     np.testing.assert_allclose(res.contact_stiffness, 2e9)
     np.testing.assert_allclose(res.contact_damping, 1e5)
+
+
+def test_section_moment_at_a_node_is_the_mean_of_both_elements(reference_case):
+    """Fixed sections on nodes read w'' as the mean of the adjacent elements, the same value
+    as the whole-track field at that node."""
+    case = reference_case.with_overrides({"solver.end_time": 0.9, "output.field_every": 1, "output.sections": [25.0, 50.5]})
+    res = railvib.simulate(case)
+    for s, x in enumerate(case.output.sections):
+        node = int(round(x / case.track.element_length))
+        np.testing.assert_allclose(res.bending_moment[:, s], res.bending_moment_field[:, node], rtol=1e-9, atol=1e-9 * np.abs(res.bending_moment_field).max())

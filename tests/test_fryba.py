@@ -76,3 +76,10 @@ def test_moving_load_steady_state(speed_ratio, damping_ratio):
     near = np.abs(xi_hist) < 10
     np.testing.assert_allclose(hist[near], steady_deflection(xi_hist[near], ej, m, K, c, v), atol=5e-3 * w_exact.max())
     assert hist.max() == pytest.approx(w_exact.max(), rel=2e-3)
+    # moving observer: in the steady state the rail under the load does not move (dW/dt =
+    # w_t + v w' = 0 although each term is large). Its acceleration w_tt + 2 v w_t' + v^2 w''
+    # carries element-passing noise (w'' of cubic elements at the load point) and is only
+    # checked to be what a moving load reports as its own acceleration.
+    steady = slice(j - 50, j + 50)
+    assert np.abs(res.rail_velocity_under_wheel[steady, 0]).max() < 0.01 * v * abs(np.gradient(w_exact, xi_profile)).max()
+    np.testing.assert_array_equal(res.wheelset_acceleration[:, 0], res.rail_acceleration_under_wheel[:, 0])

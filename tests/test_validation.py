@@ -138,3 +138,12 @@ def test_python_api_objects_are_checked_too(reference_case):
     bad = dataclasses.replace(reference_case, train=dataclasses.replace(reference_case.train, speed=-3.0))
     with pytest.raises(CaseError, match=r"train.speed = -3.0"):
         railvib.simulate(bad)
+
+
+def test_contact_parameters_of_another_law_are_rejected(reference_case):
+    with pytest.raises(CaseError, match="contact.stiffness"):
+        reference_case.with_overrides({"contact.law": "hertz", "contact.stiffness": 1e9})
+    with pytest.raises(CaseError, match="contact.hertz_constant"):
+        reference_case.with_overrides({"contact.hertz_constant": 9e10})
+    with pytest.raises(CaseError, match="contact.damping"):
+        reference_case.with_overrides({"contact.damping": 1e5})

@@ -67,7 +67,16 @@ class Case:
         check_fields(self)
         self.track.validate("track")
         self.train.validate("train")
-        get_law(self.contact.law)
+        law = get_law(self.contact.law)
+        c = self.contact
+        if law.nonlinear:
+            for name in ("stiffness", "damping"):
+                if getattr(c, name) is not None:
+                    raise CaseError(f"contact.{name}", getattr(c, name), f"applies to the linear laws only; the {c.law!r} law takes contact.hertz_constant (and contact.indentation_speed)")
+        elif c.hertz_constant is not None:
+            raise CaseError("contact.hertz_constant", c.hertz_constant, f"applies to the hertz laws only; the {c.law!r} law takes contact.stiffness and contact.damping")
+        if c.law == "linear-hertz" and c.damping is not None:
+            raise CaseError("contact.damping", c.damping, "is not used by the elastic 'linear-hertz' law; use 'linear-hertz-damped'")
         for i, x in enumerate(self.output.sections):
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.sections[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")

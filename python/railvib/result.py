@@ -53,6 +53,7 @@ class Result:
     wheelset_acceleration: np.ndarray
     rail_displacement_under_wheel: np.ndarray
     rail_velocity_under_wheel: np.ndarray
+    rail_acceleration_under_wheel: np.ndarray
     vehicle_dof_names: list
     vehicle_displacement: np.ndarray
     vehicle_velocity: np.ndarray

@@ -176,6 +176,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
         wheelset_acceleration=grid("wheel_acceleration", n_w),
         rail_displacement_under_wheel=grid("rail_displacement", n_w),
         rail_velocity_under_wheel=grid("rail_velocity", n_w),
+        rail_acceleration_under_wheel=grid("rail_acceleration", n_w),
         vehicle_dof_names=list(layout.dof_names),
         vehicle_displacement=grid("vehicle_displacement", n_v),
         vehicle_velocity=grid("vehicle_velocity", n_v),

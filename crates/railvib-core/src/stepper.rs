@@ -105,6 +105,7 @@ pub struct Histories {
     pub wheel_acceleration: Vec<f64>,
     pub rail_displacement: Vec<f64>,
     pub rail_velocity: Vec<f64>,
+    pub rail_acceleration: Vec<f64>,
     pub vehicle_displacement: Vec<f64>,
     pub vehicle_velocity: Vec<f64>,
     pub vehicle_acceleration: Vec<f64>,
@@ -439,6 +440,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         wheel_acceleration: vec![0.0; n_rec * n_w],
         rail_displacement: vec![0.0; n_rec * n_w],
         rail_velocity: vec![0.0; n_rec * n_w],
+        rail_acceleration: vec![0.0; n_rec * n_w],
         vehicle_displacement: vec![0.0; n_rec * n_v],
         vehicle_velocity: vec![0.0; n_rec * n_v],
         vehicle_acceleration: vec![0.0; n_rec * n_v],
@@ -457,17 +459,48 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         newton_iterations: 0,
         newton_max_iterations: 0,
     };
-    let sections: Vec<Position> = set.sections.iter().map(|&x| Position::at(x, track)).collect();
+    // a section on an interior node reads its curvature as the mean of the two elements
+    // there (w'' of cubic elements jumps at nodes), like the whole-track field output
+    let sections: Vec<(Position, Option<Position>)> = set
+        .sections
+        .iter()
+        .map(|&x| {
+            let p = Position::at(x, track);
+            let at_node = matches!(locate(x, track.element_length, track.n_elements), Some((e, xi)) if e > 0 && xi < 1e-12);
+            let left = if at_node {
+                let mut q = Position::at(x, track);
+                q.element = p.element - 1;
+                let d = &track.element_dofs[4 * q.element..4 * q.element + 4];
+                q.dofs = [d[0], d[1], d[2], d[3]];
+                q.shape = hermite(1.0, track.element_length);
+                for k in 0..4 {
+                    if q.dofs[k] < 0 {
+                        q.shape.n[k] = 0.0;
+                        q.shape.dn[k] = 0.0;
+                        q.shape.ddn[k] = 0.0;
+                    }
+                }
+                Some(q)
+            } else {
+                None
+            };
+            (p, left)
+        })
+        .collect();
     let mut f_all = vec![0.0; n_w];
     let record = |h: &mut Histories, r: usize, t: f64, pos: &[Position], f_all: &[f64], u_t: &[f64], v_t: &[f64], a_t: &[f64], u_v: &[f64], v_v: &[f64], a_v: &[f64]| {
         h.time[r] = t;
         for (j, w) in wheels.iter().enumerate() {
-            let (ww, dw, _) = pos[j].interpolate(u_t);
-            let (wt, _, _) = pos[j].interpolate(v_t);
+            let (ww, dw, ddw) = pos[j].interpolate(u_t);
+            let (wt, dwt, _) = pos[j].interpolate(v_t);
+            let (wtt, _, _) = pos[j].interpolate(a_t);
             let k = r * n_w + j;
+            // the rail under the moving wheel: dW/dt = w_t + v w', d2W/dt2 = w_tt + 2 v w_t' + v^2 w''
+            let rail_acc = wtt + 2.0 * v * dwt + v * v * ddw;
             h.contact_force[k] = w.static_load + f_all[j];
             h.rail_displacement[k] = ww;
             h.rail_velocity[k] = wt + v * dw;
+            h.rail_acceleration[k] = rail_acc;
             match w.dof {
                 Some(q) => {
                     h.wheel_displacement[k] = u_v[q];
@@ -475,17 +508,21 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                     h.wheel_acceleration[k] = a_v[q];
                 }
                 None => {
+                    // a prescribed load rides on the rail
                     h.wheel_displacement[k] = ww;
                     h.wheel_velocity[k] = wt + v * dw;
-                    h.wheel_acceleration[k] = f64::NAN; // filled below only when meaningful
+                    h.wheel_acceleration[k] = rail_acc;
                 }
             }
         }
         h.vehicle_displacement[r * n_v..(r + 1) * n_v].copy_from_slice(u_v);
         h.vehicle_velocity[r * n_v..(r + 1) * n_v].copy_from_slice(v_v);
         h.vehicle_acceleration[r * n_v..(r + 1) * n_v].copy_from_slice(a_v);
-        for (s, p) in sections.iter().enumerate() {
-            let (w, _, curv) = p.interpolate(u_t);
+        for (s, (p, left)) in sections.iter().enumerate() {
+            let (w, _, mut curv) = p.interpolate(u_t);
+            if let Some(q) = left {
+                curv = 0.5 * (curv + q.interpolate(u_t).2);
+            }
             let k = r * n_sec + s;
             h.section_displacement[k] = w;
             h.section_velocity[k] = p.interpolate(v_t).0;
@@ -910,8 +947,15 @@ fn gauss_seidel(
                 let e = law.eval(g_rest + gii * x, gd_rest + hii * x);
                 (x - e.force, 1.0 - e.d_force_d_compression * gii - e.d_force_d_rate * hii)
             };
+            // R >= 0 for one-sided laws: f >= -Q; two-sided laws may need tension, so expand
             let mut lo = -q;
-            let (r_lo, _) = r(lo);
+            let mut r_lo = r(lo).0;
+            let mut down = 0;
+            while r_lo > 0.0 && down < 60 {
+                lo -= q.max(1.0) * f64::powi(2.0, down);
+                r_lo = r(lo).0;
+                down += 1;
+            }
             let mut hi = lo.max(lo - r_lo);
             let mut r_hi = r(hi).0;
             let mut expand = 0;

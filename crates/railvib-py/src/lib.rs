@@ -222,6 +222,7 @@ fn simulate<'py>(
         ("wheel_acceleration", h.wheel_acceleration),
         ("rail_displacement", h.rail_displacement),
         ("rail_velocity", h.rail_velocity),
+        ("rail_acceleration", h.rail_acceleration),
         ("vehicle_displacement", h.vehicle_displacement),
         ("vehicle_velocity", h.vehicle_velocity),
         ("vehicle_acceleration", h.vehicle_acceleration),
