@@ -77,9 +77,30 @@ def test_moving_load_steady_state(speed_ratio, damping_ratio):
     np.testing.assert_allclose(hist[near], steady_deflection(xi_hist[near], ej, m, K, c, v), atol=5e-3 * w_exact.max())
     assert hist.max() == pytest.approx(w_exact.max(), rel=2e-3)
     # moving observer: in the steady state the rail under the load does not move (dW/dt =
-    # w_t + v w' = 0 although each term is large). Its acceleration w_tt + 2 v w_t' + v^2 w''
-    # carries element-passing noise (w'' of cubic elements at the load point) and is only
-    # checked to be what a moving load reports as its own acceleration.
+    # w_t + v w' = 0 although each term is large); what remains is element-passing ripple,
+    # a few % of v w' at l = 0.25 m, vanishing as l^2 (test_moving_observer_converges). The
+    # acceleration w_tt + 2 v w_t' + v^2 w'' is noisier (w'' of cubic elements under a point
+    # load) and is only checked to be what a moving load reports as its own acceleration.
     steady = slice(j - 50, j + 50)
-    assert np.abs(res.rail_velocity_under_wheel[steady, 0]).max() < 0.01 * v * abs(np.gradient(w_exact, xi_profile)).max()
+    assert np.abs(res.rail_velocity_under_wheel[steady, 0]).max() < 0.05 * v * abs(np.gradient(w_exact, xi_profile)).max()
     np.testing.assert_array_equal(res.wheelset_acceleration[:, 0], res.rail_acceleration_under_wheel[:, 0])
+
+
+def test_moving_observer_velocity_converges_with_element_length():
+    m = 2 * EJ_RAIL["mass_per_length"]
+    ej = 2 * EJ_RAIL["youngs_modulus"] * EJ_RAIL["second_moment"]
+    v = 0.6 * (4 * K * ej / m**2) ** 0.25
+    c = 0.1 * 2 * np.sqrt(K * m)
+    lengths = [0.5, 0.25, 0.125]
+    ripple = []
+    for l in lengths:
+        case = railvib.Case(
+            track=uniform_track(length=120.0, element_length=l, stiffness=K, damping=c),
+            train=railvib.Train(speed=v, vehicles=(railvib.MovingLoad(load=P),)),
+            solver=railvib.Solver(time_step=0.125 / v / 20),
+        )
+        res = railvib.simulate(case)
+        j = np.searchsorted(res.wheelset_position[:, 0], 80.0)
+        ripple.append(np.abs(res.rail_velocity_under_wheel[j - 400 : j + 400, 0]).max())
+    order = np.polyfit(np.log(lengths), np.log(ripple), 1)[0]
+    assert order > 1.8, (order, ripple)
