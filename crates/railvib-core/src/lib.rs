@@ -3,6 +3,9 @@
 //! The public entry point is [`stepper::simulate`]: constant track and vehicle matrices in,
 //! recorded histories out.
 
+// `!(x > 0.0)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod banded;
 pub mod contact;
 pub mod dense;

@@ -218,7 +218,7 @@ impl BlockDiag {
         for (b, &s) in sizes.iter().enumerate() {
             offsets.push(off);
             starts.push(start);
-            block_of.extend(std::iter::repeat(b).take(s));
+            block_of.extend(std::iter::repeat_n(b, s));
             off += s;
             start += s * s;
         }
@@ -587,7 +587,6 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let mut res = vec![0.0; m];
     let mut piv = vec![0usize; m];
     let mut work = vec![0.0; m];
-    let mut col_work = vec![0.0; n_t];
     let mut j_lo = vec![0usize; m];
     let mut j_hi = vec![0usize; m];
     let mut fill_band = 0usize;
@@ -621,8 +620,8 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         for &j in &coupled {
             let p = &pos[j];
             if p.on_track {
-                cache.ensure(p.element, &chol, &mut col_work);
-                cache.ensure(p.element + 1, &chol, &mut col_work);
+                cache.ensure(p.element, &chol);
+                cache.ensure(p.element + 1, &chol);
             }
         }
         // Newmark history terms (the track's were formed at the end of the previous step)
@@ -1036,6 +1035,7 @@ struct ColumnCache {
     element_length: f64,
     /// Largest support half-width over the cached nodes [m].
     radius: f64,
+    work: [Vec<f64>; 2],
 }
 
 impl ColumnCache {
@@ -1049,22 +1049,32 @@ impl ColumnCache {
                 }
             }
         }
-        ColumnCache { nodes: (0..node_dofs.len()).map(|_| None).collect(), node_dofs, node_of_dof, element_length, radius: 0.0 }
+        ColumnCache {
+            nodes: (0..node_dofs.len()).map(|_| None).collect(),
+            node_dofs,
+            node_of_dof,
+            element_length,
+            radius: 0.0,
+            work: [vec![0.0; n_dof], vec![0.0; n_dof]],
+        }
     }
 
-    fn ensure(&mut self, node: usize, chol: &BandCholesky, work: &mut [f64]) {
+    /// Compute and store the node's columns the first time a wheel needs them (the only
+    /// allocation of the time loop: once per node and run).
+    fn ensure(&mut self, node: usize, chol: &BandCholesky) {
         if self.nodes[node].is_some() {
             return;
         }
-        let n = work.len();
+        let n = self.work[0].len();
         let mut lo = n;
         let mut hi = 0;
-        let mut full: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        let mut present = [false; 2];
         for c in 0..2 {
             let d = self.node_dofs[node][c];
             if d < 0 {
                 continue;
             }
+            let work = &mut self.work[c];
             work.iter_mut().for_each(|x| *x = 0.0);
             work[d as usize] = 1.0;
             chol.solve_in_place(work);
@@ -1074,13 +1084,13 @@ impl ColumnCache {
             let last = work.iter().rposition(|x| x.abs() > cut).unwrap_or(d as usize);
             lo = lo.min(first);
             hi = hi.max(last + 1);
-            full[c] = work.to_vec();
+            present[c] = true;
         }
         if lo >= hi {
             self.nodes[node] = Some(NodeColumns { lo: 0, cols: [Vec::new(), Vec::new()] });
             return;
         }
-        let cols = [0, 1].map(|c| if full[c].is_empty() { Vec::new() } else { full[c][lo..hi].to_vec() });
+        let cols = [0, 1].map(|c| if present[c] { self.work[c][lo..hi].to_vec() } else { Vec::new() });
         let x_node = node as f64 * self.element_length;
         let x_lo = self.node_of_dof[lo] as f64 * self.element_length;
         let x_hi = self.node_of_dof[hi - 1] as f64 * self.element_length;
