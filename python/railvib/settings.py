@@ -37,3 +37,4 @@ class Output:
     every: int = param(1, doc="record every n-th time step", check=positive_int)
     sections: tuple[float, ...] = param((), unit="m", doc="fixed track sections whose response is recorded", check=each(finite))
     field_every: int = param(0, doc="record the whole track every n-th step (0 = never)", check=nonnegative_int)
+    vehicles: bool = param(True, doc="record every vehicle DOF (body, bogies, wheelsets); wheelset and contact histories are always kept")

@@ -135,6 +135,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
             every=case.output.every,
             sections=sections,
             field_every=case.output.field_every,
+            record_vehicles=case.output.vehicles,
             newton_tol=case.solver.newton_tolerance,
             newton_max_iter=case.solver.newton_max_iterations,
             divergence_limit=case.solver.divergence_limit,
@@ -154,7 +155,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
 
     n_rec = raw["n_records"]
     n_w = layout.n_wheelsets
-    n_v = layout.n_dof
+    n_v = layout.n_dof if case.output.vehicles else 0
     n_s = len(sections)
 
     def grid(name: str, width: int) -> np.ndarray:
@@ -177,7 +178,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
         rail_displacement_under_wheel=grid("rail_displacement", n_w),
         rail_velocity_under_wheel=grid("rail_velocity", n_w),
         rail_acceleration_under_wheel=grid("rail_acceleration", n_w),
-        vehicle_dof_names=list(layout.dof_names),
+        vehicle_dof_names=list(layout.dof_names) if case.output.vehicles else [],
         vehicle_displacement=grid("vehicle_displacement", n_v),
         vehicle_velocity=grid("vehicle_velocity", n_v),
         vehicle_acceleration=grid("vehicle_acceleration", n_v),
@@ -205,7 +206,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
         fallback_steps=int(raw["fallback_steps"]),
         newton_max_iterations=int(raw["newton_max_iterations"]),
         n_steps=n_steps,
-        n_dof=system.n_dof + n_v,
+        n_dof=system.n_dof + layout.n_dof,
         solver_seconds=solver_seconds,
     )
     return result

@@ -76,6 +76,8 @@ pub struct Settings {
     pub sections: Vec<f64>,
     /// Record the whole track DOF vector every `field_every` steps (0 = never).
     pub field_every: usize,
+    /// Record every vehicle DOF (displacement, velocity, acceleration) at each record.
+    pub record_vehicles: bool,
     /// Newton tolerance on the contact-force residual, relative to the largest static load.
     pub newton_tol: f64,
     pub newton_max_iter: usize,
@@ -430,6 +432,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let every = set.every;
     let n_rec = set.n_steps / every + 1;
     let n_sec = set.sections.len();
+    let n_vr = if set.record_vehicles { n_v } else { 0 };
     let n_fields = if set.field_every > 0 { set.n_steps / set.field_every + 1 } else { 0 };
     let mut h = Histories {
         n_records: n_rec,
@@ -441,9 +444,9 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         rail_displacement: vec![0.0; n_rec * n_w],
         rail_velocity: vec![0.0; n_rec * n_w],
         rail_acceleration: vec![0.0; n_rec * n_w],
-        vehicle_displacement: vec![0.0; n_rec * n_v],
-        vehicle_velocity: vec![0.0; n_rec * n_v],
-        vehicle_acceleration: vec![0.0; n_rec * n_v],
+        vehicle_displacement: vec![0.0; n_rec * n_vr],
+        vehicle_velocity: vec![0.0; n_rec * n_vr],
+        vehicle_acceleration: vec![0.0; n_rec * n_vr],
         section_displacement: vec![0.0; n_rec * n_sec],
         section_velocity: vec![0.0; n_rec * n_sec],
         section_acceleration: vec![0.0; n_rec * n_sec],
@@ -515,9 +518,11 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                 }
             }
         }
-        h.vehicle_displacement[r * n_v..(r + 1) * n_v].copy_from_slice(u_v);
-        h.vehicle_velocity[r * n_v..(r + 1) * n_v].copy_from_slice(v_v);
-        h.vehicle_acceleration[r * n_v..(r + 1) * n_v].copy_from_slice(a_v);
+        if n_vr > 0 {
+            h.vehicle_displacement[r * n_vr..(r + 1) * n_vr].copy_from_slice(u_v);
+            h.vehicle_velocity[r * n_vr..(r + 1) * n_vr].copy_from_slice(v_v);
+            h.vehicle_acceleration[r * n_vr..(r + 1) * n_vr].copy_from_slice(a_v);
+        }
         for (s, (p, left)) in sections.iter().enumerate() {
             let (w, _, mut curv) = p.interpolate(u_t);
             if let Some(q) = left {
@@ -1224,6 +1229,7 @@ mod tests {
             every: 1,
             sections: vec![0.75],
             field_every: 0,
+            record_vehicles: true,
             newton_tol: 1e-12,
             newton_max_iter: 10,
             divergence_limit: 1.0,

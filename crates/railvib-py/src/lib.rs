@@ -88,7 +88,7 @@ fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<Co
 #[pyo3(signature = (*, track_mass, track_damping, track_stiffness, half_bandwidth, element_length,
     element_dofs, vehicle_block_sizes, vehicle_mass, vehicle_damping, vehicle_stiffness,
     wheel_offset, wheel_dof, wheel_static_load, wheel_law, wheel_law_params,
-    dt, beta, gamma, n_steps, speed, lead_start, every, sections, field_every,
+    dt, beta, gamma, n_steps, speed, lead_start, every, sections, field_every, record_vehicles,
     newton_tol, newton_max_iter, divergence_limit,
     init_track_u, init_track_v, init_vehicle_u, init_vehicle_v, progress=None))]
 #[allow(clippy::too_many_arguments)]
@@ -118,6 +118,7 @@ fn simulate<'py>(
     every: usize,
     sections: PyReadonlyArray1<'py, f64>,
     field_every: usize,
+    record_vehicles: bool,
     newton_tol: f64,
     newton_max_iter: usize,
     divergence_limit: f64,
@@ -186,6 +187,7 @@ fn simulate<'py>(
         every,
         sections: vec_of("sections", &sections)?,
         field_every,
+        record_vehicles,
         newton_tol,
         newton_max_iter,
         divergence_limit,
