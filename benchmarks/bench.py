@@ -84,7 +84,7 @@ def full_train_case(base, *, length, vehicles, element_length, dt, steps):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--steps", type=int, default=4000, help="steps of each scaling run")
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (a smoke run)")
     ap.add_argument("--out", default=str(HERE / "results" / "bench.json"))
