@@ -62,5 +62,10 @@ def test_sweep_command_line(tmp_path):
     assert "contact.law = hertz" in proc.stdout and "m/s" in proc.stdout
     ds = xr.load_dataset(tmp_path / "s.nc")
     assert "contact_loss_onset_speed" in ds and (tmp_path / "s.png").exists()
+    replot = subprocess.run([sys.executable, "-m", "railvib", "plot", "s.nc", "--out", "figs"], cwd=tmp_path, capture_output=True, text=True)
+    assert replot.returncode == 0 and (tmp_path / "figs" / "sweep.png").exists(), replot.stderr
+    xr.Dataset({"x": ("a", [1.0])}).to_netcdf(tmp_path / "other.nc")
+    other = subprocess.run([sys.executable, "-m", "railvib", "plot", "other.nc", "--out", "figs"], cwd=tmp_path, capture_output=True, text=True)
+    assert other.returncode == 2 and "not a railvib result" in other.stderr and "Traceback" not in other.stderr
     bad = subprocess.run([sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=90:40:5"], cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "empty range" in bad.stderr and "Traceback" not in bad.stderr

@@ -96,7 +96,14 @@ def cmd_plot(args) -> int:
     from .plots import plot_result
 
     ds = open_result(args.result)
-    files = plot_result(ds, args.out)
+    if "peak_max_percent" in ds:  # a sweep dataset
+        from .plots import _outdir, plot_sweep
+
+        files = [plot_sweep(ds, _outdir(args.out) / "sweep.png")]
+    elif "contact_force" in ds and "time" in ds.dims:
+        files = plot_result(ds, args.out)
+    else:
+        raise OutputError(f"{args.result!r} is a NetCDF file but not a railvib result or sweep")
     for f in files:
         print(f"wrote {f}")
     return 0
