@@ -27,7 +27,8 @@ and the nonlinear laws on the total compression ``delta`` (static plus dynamic),
 * ``hertz-lankarani-nikravesh``:  ``R = C_H delta^1.5 + 3(1 - e^2)/4 C_H/ddelta_0 delta^1.5 ddelta``
   (the form Lankarani and Nikravesh published)
 * ``hertz-lankarani-nikravesh-delta2``: the same with ``delta^2`` in the damping term, as the
-  seed paper prints it
+  seed paper prints it (not dimensionally consistent: the term has units N m^0.5; at
+  wheel-rail compressions its damping is about 1 % of the published law's)
 
 with ``C_H = 2 E sqrt(R_e) / (3 (1 - nu^2))``, ``delta_0 = (Q_H / C_H)^(2/3)`` and
 ``ddelta_0^2 = 2 C_H delta_0^2.5 / (2.5 m_wheel)``. Two-sided nonlinear laws act in tension as
