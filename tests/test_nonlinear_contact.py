@@ -167,3 +167,13 @@ def test_bad_contact_input(reference_case):
                        ("contact.one_sided", "yes")):
         with pytest.raises(CaseError, match=key.replace("[", r"\[").replace("]", r"\]")):
             reference_case.with_overrides({key: value})
+
+
+def test_seed_paper_delta2_variant_damps_by_a_factor_sqrt_delta0_less():
+    """The delta^2 variant differs from the published delta^1.5 law by delta^0.5 exactly
+    (which also shows that it is not dimensionally consistent)."""
+    c = railvib.Contact(law="hertz-lankarani-nikravesh")
+    ln = CONTACT_LAWS["hertz-lankarani-nikravesh"].wheel_parameters(c, 68055.0, 1200.0, 0.46, 0.3)
+    d2 = CONTACT_LAWS["hertz-lankarani-nikravesh-delta2"].wheel_parameters(c, 68055.0, 1200.0, 0.46, 0.3)
+    assert d2.static_damping() / ln.static_damping() == pytest.approx(ln.static_compression**0.5, rel=1e-12)
+    assert d2.static_damping() / ln.static_damping() < 0.01
