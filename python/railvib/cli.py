@@ -51,7 +51,7 @@ def _summary(result) -> str:
         f"{result.case.contact.law}, v = {result.case.train.speed:g} m/s: {result.n_steps} steps, "
         f"{result.n_dof} DOF, solver {result.solver_seconds:.3f} s "
         f"({1e6 * result.solver_seconds / max(result.n_steps, 1):.2f} us/step)",
-        f"contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
+        f"recorded contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
         f"max {pct.max():.2f} (wheelset {pct.max(0).argmax() + 1})",
         f"Newton iterations per step: mean {result.newton_iterations / max(result.n_steps, 1):.2f}, max {result.newton_max_iterations}"
         + (f" ({result.fallback_steps} lift-off/landing steps by the Gauss-Seidel fallback)" if result.fallback_steps else ""),

@@ -250,6 +250,9 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
         if not _is_dataclass_type(tp):
             raise CaseError(f"--set {key}", value, f"{'.'.join(walked[:-1])!r} has no sub-keys")
         fields = {f.name for f in dataclasses.fields(tp)}
+        if part == "kind" and last and getattr(tp, "KIND", None) is not None:
+            node[part] = value  # switch the kind of a vehicle; its keys are re-checked
+            return
         if part not in fields:
             raise CaseError(f"--set {key}", value, f"{here!r} does not exist; keys here: {', '.join(sorted(fields))}")
         sub_tp = field_types(tp)[part]
