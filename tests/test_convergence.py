@@ -101,3 +101,23 @@ def test_energy_is_conserved_in_an_undamped_free_run():
     # with contact damping the same measure falls: the check is able to fail
     energy_d, _ = energy_history(railvib.simulate(case.with_overrides({"contact.law": "linear-hertz-damped"})))
     assert energy_d[-1] < energy_d[0] - 1e-3 * strain.max()
+
+
+@pytest.mark.parametrize("name", sorted(NEWMARK_SCHEMES))
+def test_every_newmark_scheme_has_its_declared_order(name):
+    """A vehicle standing on rigid track, its body set bouncing and pitching: the observed
+    order in dt of each registered scheme is the one it declares. (The stiff wheel-on-contact
+    modes are left at rest: a numerically damped scheme wipes them out at coarse steps, which
+    hides its order.) The steps are small enough for the conditionally stable schemes."""
+    scheme = NEWMARK_SCHEMES[name]
+    base = railvib.example_case()
+    veh = dataclasses.replace(base.train.vehicles[0], count=1)
+    case = dataclasses.replace(base, train=dataclasses.replace(base.train, vehicles=(veh,), speed=0.0, start_position=-30.0))
+    case = case.with_overrides({"solver.scheme": name, "solver.end_time": 2.0, "output.sections": [], "output.field_every": 0})
+    v0 = np.zeros(10)
+    v0[0], v0[1] = 0.05, 0.002
+    dts = [2e-3, 1e-3, 5e-4, 2.5e-4]
+    runs = [railvib.simulate(case.with_overrides({"solver.time_step": dt, "output.every": 2**k}), railvib.InitialState(vehicle_velocity=v0)) for k, dt in enumerate(dts)]
+    diffs = [np.abs(a.vehicle_displacement - b.vehicle_displacement).max() for a, b in zip(runs, runs[1:])]
+    order = fitted_order(dts[:-1], diffs)
+    assert abs(order - scheme.order) < 0.2, (name, order, diffs)

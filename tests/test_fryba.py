@@ -8,7 +8,6 @@ p(r) = EJ r^4 + m v^2 r^2 - c v r + k:  W = P sum_{Re r<0} e^{r xi}/p'(r) ahead 
 W = -P sum_{Re r>0} e^{r xi}/p'(r) behind.
 """
 
-import dataclasses
 
 import numpy as np
 import pytest

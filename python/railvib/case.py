@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -146,4 +144,4 @@ def parse_set_options(options: list[str]) -> dict[str, Any]:
     return out
 
 
-__all__ = ["Case", "load_case", "case_from_toml", "case_from_dict", "example_case", "example_text", "parse_set_options", "math", "copy"]
+__all__ = ["Case", "load_case", "case_from_toml", "case_from_dict", "example_case", "example_text", "parse_set_options"]

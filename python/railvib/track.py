@@ -10,7 +10,6 @@ track is rigid.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from .config import interval, nonnegative, one_of, param, positive, positive_int
@@ -125,4 +124,4 @@ def critical_speed(track: Track, x: float = 0.0) -> float:
     return (4 * k * track.bending_stiffness / track.mass_per_length**2) ** 0.25
 
 
-__all__ = ["Rail", "FoundationSegment", "Track", "critical_speed", "math"]
+__all__ = ["Rail", "FoundationSegment", "Track", "critical_speed"]
