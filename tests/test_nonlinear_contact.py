@@ -34,15 +34,16 @@ def drop_case(restitution, law="hertz-lankarani-nikravesh", impact_speed=0.5, ma
     """A mass (two wheels) touching a rigid rail with downward speed ``impact_speed``."""
     track = railvib.example_case().track
     train = railvib.Train(speed=0.0, start_position=-5.0, vehicles=(railvib.MovingMass(mass=mass),), gravity=9.81)
-    contact = railvib.Contact(law=law, one_sided=True, restitution=restitution, indentation_speed=impact_speed)
+    damped = CONTACT_LAWS[law].damped
+    contact = railvib.Contact(law=law, one_sided=True, restitution=restitution, indentation_speed=impact_speed if damped else None)
     return railvib.Case(track=track, train=train, contact=contact, solver=railvib.Solver(time_step=2e-6, end_time=4e-3), output=railvib.Output())
 
 
 def drop(restitution, **kw):
     case = drop_case(restitution, **kw)
+    v_in = kw.get("impact_speed", 0.5)
     res0 = railvib.simulate(dataclasses.replace(case, solver=dataclasses.replace(case.solver, end_time=2e-6)))
     delta0 = CONTACT_LAWS[case.contact.law].wheel_parameters(case.contact, res0.static_load[0] / 2, 600.0, 0.46, 0.3).static_compression
-    v_in = case.contact.indentation_speed
     state = railvib.InitialState(vehicle_displacement=np.array([-delta0]), vehicle_velocity=np.array([v_in]))
     res = railvib.simulate(case, state)
     return res, v_in

@@ -105,7 +105,7 @@ def test_vehicles_must_not_overlap(data):
 def test_set_key_that_does_not_exist(reference_case):
     with pytest.raises(CaseError, match="does not exist"):
         reference_case.with_overrides({"train.sped": 80})
-    with pytest.raises(CaseError, match="not an existing entry"):
+    with pytest.raises(CaseError, match="existing index 0..0"):
         reference_case.with_overrides({"train.vehicles[3].body_mass": 1.0})
     case = reference_case.with_overrides({"train.vehicles[0].body_mass": 30000.0, "contact.stiffness": 1e9})
     assert case.train.vehicles[0].body_mass == 30000.0 and case.contact.stiffness == 1e9
@@ -147,3 +147,7 @@ def test_contact_parameters_of_another_law_are_rejected(reference_case):
         reference_case.with_overrides({"contact.hertz_constant": 9e10})
     with pytest.raises(CaseError, match="contact.damping"):
         reference_case.with_overrides({"contact.damping": 1e5})
+    with pytest.raises(CaseError, match="contact.indentation_speed"):
+        reference_case.with_overrides({"contact.law": "hertz", "contact.indentation_speed": 0.5})
+    with pytest.raises(CaseError, match=r"train.speed = -5.0"):
+        reference_case.with_speed(-5.0)

@@ -33,13 +33,29 @@ class Case:
     title: str = param("", doc="free text")
 
     def with_speed(self, speed: float) -> "Case":
-        return dataclasses.replace(self, train=self.train.with_speed(speed))
+        """A validated copy running at another speed [m/s]."""
+        return dataclasses.replace(self, train=self.train.with_speed(speed)).validate()
 
     def with_contact_law(self, law: str) -> "Case":
-        return dataclasses.replace(self, contact=dataclasses.replace(self.contact, law=law))
+        """A validated copy with another contact law."""
+        return dataclasses.replace(self, contact=dataclasses.replace(self.contact, law=law)).validate()
 
     def with_time_step(self, time_step: float) -> "Case":
-        return dataclasses.replace(self, solver=dataclasses.replace(self.solver, time_step=time_step))
+        """A validated copy with another time step [s]."""
+        return dataclasses.replace(self, solver=dataclasses.replace(self.solver, time_step=time_step)).validate()
+
+    def warnings(self) -> list[str]:
+        """Settings that are allowed but probably not meant."""
+        out = []
+        per_step = self.train.speed * self.solver.time_step
+        if per_step > self.track.element_length:
+            out.append(
+                f"the train moves {per_step:.3g} m per time step, more than one element ({self.track.element_length:g} m): "
+                f"results will be coarse; a solver.time_step below {self.track.element_length / max(self.train.speed, 1e-12):.3g} s is advised"
+            )
+        if self.n_steps < 100:
+            out.append(f"the run has only {self.n_steps} time steps")
+        return out
 
     def with_overrides(self, overrides: dict[str, Any]) -> "Case":
         """A copy with dotted keys replaced (``{"train.speed": 80.0}``), fully re-validated."""
@@ -53,7 +69,7 @@ class Case:
         if self.solver.end_time is not None:
             return self.solver.end_time
         if self.train.speed <= 0:
-            raise CaseError("solver.end_time", None, "must be given when the train speed is 0")
+            raise CaseError("solver.end_time", ABSENT, "must be given when the train speed is 0")
         return (self.track.length - self.train.start_position) / self.train.speed
 
     @property
@@ -70,8 +86,10 @@ class Case:
         if law.nonlinear:
             for name in ("stiffness", "damping"):
                 if getattr(c, name) is not None:
-                    raise CaseError(f"contact.{name}", getattr(c, name), f"applies to the linear laws only; the {c.law!r} law takes contact.hertz_constant (and contact.indentation_speed)")
-        elif c.hertz_constant is not None:
+                    raise CaseError(f"contact.{name}", getattr(c, name), f"applies to the linear laws only; the {c.law!r} law takes contact.hertz_constant" + (" and contact.indentation_speed" if law.damped else ""))
+        if c.indentation_speed is not None and not law.damped:
+            raise CaseError("contact.indentation_speed", c.indentation_speed, f"is used by the damped laws only; the {c.law!r} law has no damping")
+        if not law.nonlinear and c.hertz_constant is not None:
             raise CaseError("contact.hertz_constant", c.hertz_constant, f"applies to the hertz laws only; the {c.law!r} law takes contact.stiffness and contact.damping")
         if c.law == "linear-hertz" and c.damping is not None:
             raise CaseError("contact.damping", c.damping, "is not used by the elastic 'linear-hertz' law; use 'linear-hertz-damped'")

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from .errors import CaseError, OutputError, RailvibError
+from .errors import ABSENT, CaseError, OutputError, RailvibError
 
 
 class _StepBar:
@@ -45,6 +46,11 @@ def _load(path: str, sets: list[str]):
     return case.with_overrides(overrides) if overrides else case
 
 
+def _warn(case) -> None:
+    for w in case.warnings():
+        print(f"railvib: warning: {w}", file=sys.stderr)
+
+
 def _summary(result) -> str:
     pct = result.contact_force_percent
     lines = [
@@ -53,8 +59,12 @@ def _summary(result) -> str:
         f"({1e6 * result.solver_seconds / max(result.n_steps, 1):.2f} us/step)",
         f"recorded contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
         f"max {pct.max():.2f} (wheelset {pct.max(0).argmax() + 1})",
-        f"Newton iterations per step: mean {result.newton_iterations / max(result.n_steps, 1):.2f}, max {result.newton_max_iterations}"
-        + (f" ({result.fallback_steps} lift-off/landing steps by the Gauss-Seidel fallback)" if result.fallback_steps else ""),
+        f"contact iterations per step: mean {result.newton_iterations / max(result.n_steps, 1):.2f}, max {result.newton_max_iterations}"
+        + (
+            f" ({result.fallback_steps} steps where Newton stalled, e.g. at lift-off or landing, finished by Gauss-Seidel sweeps)"
+            if result.fallback_steps
+            else ""
+        ),
         result.contact_loss_summary(),
     ]
     return "\n".join(lines)
@@ -80,6 +90,7 @@ def cmd_run(args) -> int:
 
     case = _load(args.case, args.set)
     check_writable(args.out)
+    _warn(case)
     bar = _StepBar("railvib run")
     try:
         result = simulate(case, progress=bar.callback)
@@ -118,9 +129,12 @@ def cmd_study(args) -> int:
 
     if args.name != "stiffness-step":
         raise CaseError("study", args.name, "is not a known study; allowed: 'stiffness-step'")
+    if any(opt.partition("=")[0].strip() == "contact.law" for opt in (args.set or [])):
+        raise CaseError("--set contact.law", ABSENT, "the study always compares " + " and ".join(STUDY_LAWS) + "; run 'railvib sweep --vary contact.law=...' for other laws")
     case = _load(args.case, args.set) if args.case else example_case("stiffness-step")
     if not args.case and args.set:
         case = case.with_overrides(parse_set_options(args.set))
+    _warn(case)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -164,10 +178,16 @@ def cmd_study(args) -> int:
 def cmd_sweep(args) -> int:
     from .netcdf import check_writable, write_dataset
     from .plots import plot_sweep
-    from .sweep import onset_summary, parse_vary, run_sweep
+    from .sweep import check_window, onset_summary, parse_vary, run_sweep
 
     case = _load(args.case, args.set)
     axes = [parse_vary(v) for v in args.vary]
+    set_keys = {opt.partition("=")[0].strip() for opt in (args.set or [])}
+    for a in axes:
+        if a.key in set_keys:
+            raise CaseError(f"--set {a.key}", ABSENT, "is also given to --vary; give it once")
+    if args.workers is not None and args.workers < 1:
+        raise CaseError("--workers", args.workers, "must be an integer >= 1")
     window = None
     if args.window:
         try:
@@ -175,18 +195,22 @@ def cmd_sweep(args) -> int:
         except ValueError:
             raise CaseError("--window", args.window, "must be START:END in metres, e.g. 48:70") from None
         window = (a, b)
+    window = check_window(case, window)
+    _warn(case)
     out = check_writable(args.out)
     figure = Path(args.figure) if args.figure else out.with_suffix(".png")
     n_runs = 1
     for a in axes:
         n_runs *= len(a.values)
+    workers = args.workers or os.cpu_count() or 1
+    print(f"running {n_runs} cases on {min(workers, n_runs)} threads", file=sys.stderr)
     bar = None
     if sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=n_runs, desc="railvib sweep", file=sys.stderr, leave=False)
     t0 = time.perf_counter()
-    ds = run_sweep(case, axes, window=window, workers=args.workers, on_done=(lambda done, total: bar.update(1)) if bar else None)
+    ds = run_sweep(case, axes, window=window, workers=workers, on_done=(lambda done, total: bar.update(1)) if bar else None)
     if bar:
         bar.close()
     write_dataset(ds, out)
@@ -223,8 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP|V1,V2", help="a swept key, e.g. train.speed=40:140:5 or contact.law=linear-hertz,hertz (repeatable)")
     w.add_argument("--out", default="sweep.nc", help="sweep dataset (NetCDF), default sweep.nc")
     w.add_argument("--figure", help="figure file (PNG), default next to --out")
-    w.add_argument("--window", metavar="START:END", help="track window [m] for the metrics (default: around the stiffness step, else the whole track)")
-    w.add_argument("--workers", type=int, help="parallel runs (default: all cores)")
+    w.add_argument("--window", metavar="START:END", help="track window [m] for the metrics, inside [0, track length] (default: 2 m before to 20 m after the stiffness step, else the whole track)")
+    w.add_argument("--workers", type=int, help="parallel runs, >= 1 (default: all cores)")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case entry (repeatable)")
     w.set_defaults(func=cmd_sweep)
 

@@ -239,7 +239,9 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
         here = ".".join(walked)
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
-                raise CaseError(f"--set {key}", value, f"index {part!r} in {here!r} is not an existing entry (0..{len(node) - 1})")
+                prefix = ".".join(walked[:-1])
+                hint = f"; write e.g. {prefix}[0].{part}" if not part.isdigit() else ""
+                raise CaseError(f"--set {key}", value, f"{here!r}: {prefix!r} is a list, give an existing index 0..{len(node) - 1}{hint}")
             idx = int(part)
             if last:
                 node[idx] = value

@@ -48,6 +48,8 @@ _ABSENT = object()
 def _show(value: object) -> str | None:
     if value is _ABSENT:
         return None
+    if isinstance(value, bool):
+        return "true" if value else "false"
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
 

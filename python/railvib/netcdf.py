@@ -105,16 +105,28 @@ def check_writable(path: str | Path) -> Path:
         raise OutputError(f"output path {str(p)!r} is a directory; give a file name such as result.nc")
     if not parent.exists():
         raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"output path {str(p)!r}: {str(parent)!r} is not a folder")
     if not os.access(parent, os.W_OK):
         raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} is not writable")
+    # permissions can say yes where the file system says no (read-only mounts, /proc): try it
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"output path {str(p)!r}: cannot create files in {str(parent)!r} ({exc.strerror or exc})") from None
     return p
 
 
 def write_dataset(ds, path: str | Path) -> Path:
     """Write a Dataset to NetCDF atomically: a temporary file in the same folder, then rename."""
     p = check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
-    os.close(fd)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+        os.close(fd)
+    except OSError as exc:
+        raise OutputError(f"could not write {str(p)!r}: {exc.strerror or exc}") from None
     try:
         ds.to_netcdf(tmp)
         os.replace(tmp, p)

@@ -203,7 +203,7 @@ def plot_sweep(ds, path: str | Path) -> Path:
     combos = list(itertools.product(*[ds[d].values for d in others])) if others else [()]
     for combo in combos:
         sel = dict(zip(others, combo))
-        label = ", ".join(f"{v}" for v in combo) or None
+        label = ", ".join(f"{v}" if isinstance(v, str) else f"{k} = {str(v).lower() if isinstance(v, (bool, np.bool_)) else v}" for k, v in zip(others, combo)) or None
         sub = ds.sel(sel) if sel else ds
         x = sub[xdim].values
         axs[0].plot(x, sub["peak_max_percent"].max("wheelset"), "o-", ms=3, label=label)

@@ -95,9 +95,15 @@ class Result:
         q = self.static_load
         lines = []
         j = int(np.argmin(self.min_contact_force / q))
+        tr = self.case.train
+        x = tr.start_position + tr.speed * self.min_contact_force_time[j] - self.wheelset_offset[j]
+        length = self.case.track.length
+        where = f"x = {x:.2f} m"
+        if abs(x - length) < 2.0 or abs(x) < 2.0:
+            where += " (at a track end: the rigid track beyond it is itself an excitation)"
         lines.append(
             f"minimum contact force: {self.min_contact_force[j] / 1e3:.2f} kN = {100 * self.min_contact_force[j] / q[j]:.1f} % "
-            f"of static (wheelset {j + 1}, t = {self.min_contact_force_time[j]:.4f} s)"
+            f"of static (wheelset {j + 1}, t = {self.min_contact_force_time[j]:.4f} s, {where})"
         )
         ev = self.events
         if len(ev) == 0:

@@ -70,6 +70,14 @@ def default_window(case: Case) -> tuple[float, float]:
     return 0.0, case.track.length
 
 
+def check_window(case: Case, window: tuple[float, float] | None) -> tuple[float, float]:
+    """The metrics window, defaulted and checked to lie on the track."""
+    window = window or default_window(case)
+    if not (0.0 <= window[0] < window[1] <= case.track.length):
+        raise CaseError("--window", f"{window[0]:g}:{window[1]:g}", f"must be START:END with 0 <= START < END <= {case.track.length:g} m (the track)")
+    return window
+
+
 def run_metrics(result: Result, window: tuple[float, float]) -> dict[str, np.ndarray]:
     """Per-wheelset metrics over the samples where the wheelset is inside ``window``."""
     pos = result.wheelset_position
@@ -130,9 +138,7 @@ def run_sweep(
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise CaseError("--vary", keys, "each key may be varied only once")
-    window = window or default_window(case)
-    if not window[1] > window[0]:
-        raise CaseError("--window", window, "must be START:END with END > START")
+    window = check_window(case, window)
     grid = list(itertools.product(*[a.values for a in axes]))
     cases = []
     for combo in grid:
@@ -189,6 +195,12 @@ def run_sweep(
     return ds
 
 
+def _toml(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    return str(v)
+
+
 def onset_summary(ds) -> str:
     """Lines telling the contact-loss onset speed per combination of the other axes."""
     if "contact_loss_onset_speed" not in ds:
@@ -202,7 +214,7 @@ def onset_summary(ds) -> str:
     for combo in combos:
         sel = dict(zip(others, combo))
         o = float(onset.sel(sel)) if others else float(onset)
-        label = ", ".join(f"{k} = {v}" for k, v in sel.items()) or "all"
+        label = ", ".join(f"{k} = {_toml(v)}" for k, v in sel.items()) or "all"
         if math.isnan(o):
             t = float(top.sel(sel)) if others else float(top)
             lines.append(f"{label}: no contact loss up to {t:g} m/s (highest speed tried)")
