@@ -65,6 +65,11 @@ def test_bad_input_from_the_command_line(case_file, tmp_path):
     fails_cleanly(railvib("plot", "junk.nc", "--out", "f", cwd=d, check=False), "not a readable")
     fails_cleanly(railvib("example", "nope", "--out", "x.toml", cwd=d, check=False), "'nope'")
     assert not (d / "x.nc").exists()
+    if Path("/proc").is_dir():  # exists, but no file can be created there
+        fails_cleanly(railvib("run", "case.toml", "--out", "/proc/x.nc", cwd=d, check=False), "cannot create files")
+    fails_cleanly(railvib("study", "stiffness-step", "--out", "s", "--set", "contact.law=hertz", cwd=d, check=False), "the study always compares")
+    proc = railvib("run", "case.toml", "--out", "coarse.nc", "--set", "solver.time_step=0.05", cwd=d)
+    assert "warning: the train moves 3 m per time step" in proc.stderr
 
 
 def test_diverging_run_writes_no_result(case_file):

@@ -69,3 +69,6 @@ def test_sweep_command_line(tmp_path):
     assert other.returncode == 2 and "not a railvib result" in other.stderr and "Traceback" not in other.stderr
     bad = subprocess.run([sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=90:40:5"], cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "empty range" in bad.stderr and "Traceback" not in bad.stderr
+    for extra, msg in ((["--workers", "-3"], "--workers"), (["--window", "200:300"], "--window"), (["--set", "train.speed=50"], "also given to --vary")):
+        bad = subprocess.run([sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=90,100", *extra], cwd=tmp_path, capture_output=True, text=True)
+        assert bad.returncode == 2 and msg in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
