@@ -739,7 +739,8 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         }
         let mut iters = 0;
         let mut stalled = false;
-        let mut res_max = newton_system(m, fill_band, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res, &mut jac);
+        let system = ContactSystem { m, j_lo: &j_lo, j_hi: &j_hi, gm: &gm, hm: &hm, g0: &g0, gd0: &gd0, coupled: &coupled, wheels };
+        let mut res_max = system.newton(&f, fill_band, &mut res, &mut jac);
         loop {
             if !fast_path && res_max <= set.newton_tol * q_scale {
                 break;
@@ -749,7 +750,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                 // or cycles between lift-off states: fall back to safeguarded Gauss-Seidel,
                 // which brackets each wheel's force (its residual increases with its force).
                 let tol_f = set.newton_tol * q_scale;
-                match gauss_seidel(m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &mut f, tol_f) {
+                match system.gauss_seidel(&mut f, tol_f) {
                     Ok(sweeps) => {
                         iters += sweeps;
                         h.fallback_steps += 1;
@@ -764,7 +765,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             iters += 1;
             if m > 0 && !banded_lu_solve(&mut jac, m, band, &mut res) {
                 // a small pivot: rebuild the whole Jacobian and factor it with pivoting
-                rebuild_jacobian(&mut jac, m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res);
+                system.newton(&f, m, &mut res, &mut jac);
                 if let Err(row) = dense::lu_factor(&mut jac, m, &mut piv) {
                     return Err(CoreError::Diverged { step, time: t, reason: format!("the contact Jacobian is singular at wheelset {}", coupled[row] + 1) });
                 }
@@ -783,7 +784,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
                 for i in 0..m {
                     f_trial[i] = f[i] + alpha * res[i];
                 }
-                let trial = residual_max(m, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f_trial);
+                let trial = system.residual_max(&f_trial);
                 if trial < res_max || alpha < 1.0 / 64.0 {
                     break trial;
                 }
@@ -796,7 +797,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             if trial <= set.newton_tol * q_scale {
                 break;
             }
-            res_max = newton_system(m, fill_band, &j_lo, &j_hi, &gm, &hm, &coupled, wheels, &g0, &gd0, &f, &mut res, &mut jac);
+            res_max = system.newton(&f, fill_band, &mut res, &mut jac);
         }
         h.newton_iterations += iters;
         h.newton_max_iterations = h.newton_max_iterations.max(iters);
@@ -875,145 +876,135 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     Ok(h)
 }
 
-/// Newton residual `-(f - F)` and Jacobian `I - F_g G - F_gd H` at `f`; returns the largest
-/// residual. Rows are cleared over `fill_band` on each side of the diagonal.
-#[allow(clippy::too_many_arguments)]
-fn newton_system(
+/// The contact-force system of one step: `g = g0 + G f`, `gdot = gd0 + H f` over the coupled
+/// wheels (rows banded in `j_lo..=j_hi`), closed by each wheel's contact law `f = F(g, gdot)`.
+struct ContactSystem<'a> {
     m: usize,
-    fill_band: usize,
-    j_lo: &[usize],
-    j_hi: &[usize],
-    gm: &[f64],
-    hm: &[f64],
-    coupled: &[usize],
-    wheels: &[Wheel],
-    g0: &[f64],
-    gd0: &[f64],
-    f: &[f64],
-    res: &mut [f64],
-    jac: &mut [f64],
-) -> f64 {
-    let mut res_max: f64 = 0.0;
-    for i in 0..m {
-        let row_lo = i.saturating_sub(fill_band);
-        let row_hi = (i + fill_band).min(m - 1);
-        jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
-        let mut g = g0[i];
-        let mut gd = gd0[i];
-        for jj in j_lo[i]..=j_hi[i] {
-            g += gm[i * m + jj] * f[jj];
-            gd += hm[i * m + jj] * f[jj];
-        }
-        let e = wheels[coupled[i]].law.eval(g, gd);
-        res[i] = -(f[i] - e.force);
-        res_max = res_max.max(res[i].abs());
-        for jj in j_lo[i]..=j_hi[i] {
-            jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
-        }
-        jac[i * m + i] += 1.0;
-    }
-    res_max
+    j_lo: &'a [usize],
+    j_hi: &'a [usize],
+    gm: &'a [f64],
+    hm: &'a [f64],
+    g0: &'a [f64],
+    gd0: &'a [f64],
+    coupled: &'a [usize],
+    wheels: &'a [Wheel],
 }
 
-/// Nonlinear Gauss-Seidel over the wheels: each wheel's force solves its own equation with
-/// the others fixed, by Newton steps kept inside a bracket `[-Q, hi]` (bisection when a step
-/// leaves it). A wheel's residual `f - F` is increasing in its own force (more force
-/// compresses the contact less), so the bracket always holds a root, or the point where a
-/// discontinuous law jumps across zero. Returns the number of sweeps.
-#[allow(clippy::too_many_arguments)]
-fn gauss_seidel(
-    m: usize,
-    j_lo: &[usize],
-    j_hi: &[usize],
-    gm: &[f64],
-    hm: &[f64],
-    coupled: &[usize],
-    wheels: &[Wheel],
-    g0: &[f64],
-    gd0: &[f64],
-    f: &mut [f64],
-    tol: f64,
-) -> Result<usize, ()> {
-    for sweep in 1..=500 {
-        let mut change: f64 = 0.0;
+impl ContactSystem<'_> {
+    /// Compression increment and rate of wheel `i` for the forces `f`, leaving out wheel
+    /// `skip`'s own contribution when given.
+    #[inline]
+    fn kinematics(&self, i: usize, f: &[f64], skip: Option<usize>) -> (f64, f64) {
+        let m = self.m;
+        let (mut g, mut gd) = (self.g0[i], self.gd0[i]);
+        for jj in self.j_lo[i]..=self.j_hi[i] {
+            if Some(jj) != skip {
+                g += self.gm[i * m + jj] * f[jj];
+                gd += self.hm[i * m + jj] * f[jj];
+            }
+        }
+        (g, gd)
+    }
+
+    #[inline]
+    fn law(&self, i: usize) -> ContactLaw {
+        self.wheels[self.coupled[i]].law
+    }
+
+    /// Newton residual `-(f - F)` and Jacobian `I - F_g G - F_gd H` at `f`; returns the largest
+    /// residual. Each row is cleared over `clear` entries on both sides of the diagonal.
+    fn newton(&self, f: &[f64], clear: usize, res: &mut [f64], jac: &mut [f64]) -> f64 {
+        let m = self.m;
+        let mut res_max: f64 = 0.0;
         for i in 0..m {
-            let law = wheels[coupled[i]].law;
-            let q = wheels[coupled[i]].static_load;
-            let (mut g_rest, mut gd_rest) = (g0[i], gd0[i]);
-            for jj in j_lo[i]..=j_hi[i] {
-                if jj != i {
-                    g_rest += gm[i * m + jj] * f[jj];
-                    gd_rest += hm[i * m + jj] * f[jj];
-                }
+            let row_lo = i.saturating_sub(clear);
+            let row_hi = (i + clear).min(m - 1);
+            jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
+            let (g, gd) = self.kinematics(i, f, None);
+            let e = self.law(i).eval(g, gd);
+            res[i] = -(f[i] - e.force);
+            res_max = res_max.max(res[i].abs());
+            for jj in self.j_lo[i]..=self.j_hi[i] {
+                jac[i * m + jj] = -e.d_force_d_compression * self.gm[i * m + jj] - e.d_force_d_rate * self.hm[i * m + jj];
             }
-            let (gii, hii) = (gm[i * m + i], hm[i * m + i]);
-            let r = |x: f64| {
-                let e = law.eval(g_rest + gii * x, gd_rest + hii * x);
-                (x - e.force, 1.0 - e.d_force_d_compression * gii - e.d_force_d_rate * hii)
-            };
-            // R >= 0 for one-sided laws: f >= -Q; two-sided laws may need tension, so expand
-            let mut lo = -q;
-            let mut r_lo = r(lo).0;
-            let mut down = 0;
-            while r_lo > 0.0 && down < 60 {
-                lo -= q.max(1.0) * f64::powi(2.0, down);
-                r_lo = r(lo).0;
-                down += 1;
-            }
-            let mut hi = lo.max(lo - r_lo);
-            let mut r_hi = r(hi).0;
-            let mut expand = 0;
-            while r_hi < 0.0 && expand < 60 {
-                hi = hi + (hi - lo).max(q);
-                r_hi = r(hi).0;
-                expand += 1;
-            }
-            if r_lo > 0.0 || r_hi < 0.0 {
-                return Err(());
-            }
-            let mut x = f[i].clamp(lo, hi);
-            for _ in 0..200 {
-                let (rx, dr) = r(x);
-                if rx.abs() <= tol {
-                    break;
-                }
-                if rx < 0.0 {
-                    lo = x;
-                } else {
-                    hi = x;
-                }
-                if hi - lo <= tol {
-                    x = 0.5 * (lo + hi);
-                    break;
-                }
-                let newton = x - rx / dr;
-                x = if dr > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            }
-            change = change.max((x - f[i]).abs());
-            f[i] = x;
+            jac[i * m + i] += 1.0;
         }
-        if change <= tol {
-            return Ok(sweep);
-        }
+        res_max
     }
-    Err(())
-}
 
-/// Largest contact-force residual `|f - F(g0 + G f, gd0 + H f)|` over the coupled wheels.
-#[allow(clippy::too_many_arguments)]
-fn residual_max(m: usize, j_lo: &[usize], j_hi: &[usize], gm: &[f64], hm: &[f64], coupled: &[usize], wheels: &[Wheel], g0: &[f64], gd0: &[f64], f: &[f64]) -> f64 {
-    let mut worst: f64 = 0.0;
-    for i in 0..m {
-        let mut g = g0[i];
-        let mut gd = gd0[i];
-        for jj in j_lo[i]..=j_hi[i] {
-            g += gm[i * m + jj] * f[jj];
-            gd += hm[i * m + jj] * f[jj];
-        }
-        let e = wheels[coupled[i]].law.eval(g, gd);
-        worst = worst.max((f[i] - e.force).abs());
+    /// Largest residual `|f - F(g, gdot)|` at `f`.
+    fn residual_max(&self, f: &[f64]) -> f64 {
+        (0..self.m).fold(0.0f64, |worst, i| {
+            let (g, gd) = self.kinematics(i, f, None);
+            worst.max((f[i] - self.law(i).eval(g, gd).force).abs())
+        })
     }
-    worst
+
+    /// Nonlinear Gauss-Seidel over the wheels: each wheel's force solves its own equation with
+    /// the others fixed, by Newton steps kept inside a bracket (bisection when a step leaves
+    /// it). A wheel's residual `f - F` increases with its own force (more force compresses the
+    /// contact less), so the bracket holds a root, or the point where a discontinuous law jumps
+    /// across zero. Returns the number of sweeps.
+    fn gauss_seidel(&self, f: &mut [f64], tol: f64) -> Result<usize, ()> {
+        let m = self.m;
+        for sweep in 1..=500 {
+            let mut change: f64 = 0.0;
+            for i in 0..m {
+                let law = self.law(i);
+                let q = self.wheels[self.coupled[i]].static_load;
+                let (g_rest, gd_rest) = self.kinematics(i, f, Some(i));
+                let (gii, hii) = (self.gm[i * m + i], self.hm[i * m + i]);
+                let r = |x: f64| {
+                    let e = law.eval(g_rest + gii * x, gd_rest + hii * x);
+                    (x - e.force, 1.0 - e.d_force_d_compression * gii - e.d_force_d_rate * hii)
+                };
+                // R >= 0 for one-sided laws: f >= -Q; two-sided laws may need tension, so expand
+                let mut lo = -q;
+                let mut r_lo = r(lo).0;
+                let mut down = 0;
+                while r_lo > 0.0 && down < 60 {
+                    lo -= q.max(1.0) * f64::powi(2.0, down);
+                    r_lo = r(lo).0;
+                    down += 1;
+                }
+                let mut hi = lo.max(lo - r_lo);
+                let mut r_hi = r(hi).0;
+                let mut expand = 0;
+                while r_hi < 0.0 && expand < 60 {
+                    hi += (hi - lo).max(q);
+                    r_hi = r(hi).0;
+                    expand += 1;
+                }
+                if r_lo > 0.0 || r_hi < 0.0 {
+                    return Err(());
+                }
+                let mut x = f[i].clamp(lo, hi);
+                for _ in 0..200 {
+                    let (rx, dr) = r(x);
+                    if rx.abs() <= tol {
+                        break;
+                    }
+                    if rx < 0.0 {
+                        lo = x;
+                    } else {
+                        hi = x;
+                    }
+                    if hi - lo <= tol {
+                        x = 0.5 * (lo + hi);
+                        break;
+                    }
+                    let newton = x - rx / dr;
+                    x = if dr > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+                }
+                change = change.max((x - f[i]).abs());
+                f[i] = x;
+            }
+            if change <= tol {
+                return Ok(sweep);
+            }
+        }
+        Err(())
+    }
 }
 
 /// Columns of `A_track^{-1}` at the two DOFs of one node, truncated to their support: entries
@@ -1148,28 +1139,6 @@ fn banded_lu_solve(a: &mut [f64], m: usize, band: usize, b: &mut [f64]) -> bool 
         b[i] = s / a[i * m + i];
     }
     true
-}
-
-/// Recompute the Newton residual and Jacobian (after a failed banded factorization).
-#[allow(clippy::too_many_arguments)]
-fn rebuild_jacobian(jac: &mut [f64], m: usize, j_lo: &[usize], j_hi: &[usize], gm: &[f64], hm: &[f64], coupled: &[usize], wheels: &[Wheel], g0: &[f64], gd0: &[f64], f: &[f64], res: &mut [f64]) {
-    for i in 0..m {
-        let mut g = g0[i];
-        let mut gd = gd0[i];
-        for jj in j_lo[i]..=j_hi[i] {
-            g += gm[i * m + jj] * f[jj];
-            gd += hm[i * m + jj] * f[jj];
-        }
-        let e = wheels[coupled[i]].law.eval(g, gd);
-        res[i] = -(f[i] - e.force);
-        for jj in 0..m {
-            jac[i * m + jj] = 0.0;
-        }
-        for jj in j_lo[i]..=j_hi[i] {
-            jac[i * m + jj] = -e.d_force_d_compression * gm[i * m + jj] - e.d_force_d_rate * hm[i * m + jj];
-        }
-        jac[i * m + i] += 1.0;
-    }
 }
 
 #[cfg(test)]
