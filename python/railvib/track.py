@@ -110,13 +110,6 @@ class Track:
                 return seg
         return self.foundation[-1]
 
-    def characteristic_wavenumber(self, x: float) -> float:
-        """Hetényi's beta = (k / 4EJ)^(1/4) [1/m] at position x."""
-        return (self.foundation_at(x).stiffness / (4 * self.bending_stiffness)) ** 0.25
-
-    def node_positions(self) -> list[float]:
-        return [i * self.element_length for i in range(self.n_elements + 1)]
-
 
 def critical_speed(track: Track, x: float = 0.0) -> float:
     """Critical speed of a constant moving load on the undamped Winkler beam: (4 k EJ / m^2)^(1/4) [m/s]."""
