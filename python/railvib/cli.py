@@ -1,4 +1,4 @@
-"""Command-line interface: ``railvib example | run | plot | study``."""
+"""Command-line interface: ``railvib example | run | plot | study | sweep``."""
 
 from __future__ import annotations
 
