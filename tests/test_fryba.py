@@ -34,6 +34,18 @@ def steady_deflection(xi, ej, m, k, c, v):
     return out.real
 
 
+def steady_moment(xi, ej, m, k, c, v):
+    """-EJ W''(xi) of the steady state: the same residue sum with r^2 e^{r xi}."""
+    roots = np.roots([ej, 0.0, m * v * v, -c * v, k])
+    dp = np.polyder(np.poly1d([ej, 0.0, m * v * v, -c * v, k]))
+    xi = np.atleast_1d(xi).astype(float)
+    out = np.zeros_like(xi, dtype=complex)
+    for r in roots:
+        term = r * r * np.exp(np.outer(xi, [r]))[:, 0] / dp(r)
+        out += np.where(xi >= 0, P * term, 0) if r.real < 0 else np.where(xi < 0, -P * term, 0)
+    return -ej * out.real
+
+
 def test_closed_form_reduces_to_hetenyi_at_rest():
     ej = 2 * 2.1e11 * 3038.3e-8
     beta = (K / (4 * ej)) ** 0.25
@@ -83,6 +95,10 @@ def test_moving_load_steady_state(speed_ratio, damping_ratio):
     steady = slice(j - 50, j + 50)
     assert np.abs(res.rail_velocity_under_wheel[steady, 0]).max() < 0.05 * v * abs(np.gradient(w_exact, xi_profile)).max()
     np.testing.assert_array_equal(res.wheelset_acceleration[:, 0], res.rail_acceleration_under_wheel[:, 0])
+    # bending moment at the fixed section (a node), recovered from element equilibrium, follows
+    # the closed-form moment profile, its peak P/(4 beta)-like value included
+    m_exact = steady_moment(xi_hist[near], ej, m, K, c, v)
+    np.testing.assert_allclose(res.bending_moment[near, 0], m_exact, atol=5e-3 * np.abs(m_exact).max())
 
 
 def test_moving_observer_velocity_converges_with_element_length():

@@ -76,6 +76,7 @@ class TrackSystem:
     damping: np.ndarray
     stiffness: np.ndarray
     bending_stiffness: float
+    element_matrices: np.ndarray  # (n_elements, 3, 4, 4): stiffness, damping, mass of each element
 
     def sparse(self, which: str) -> sp.csr_matrix:
         """A matrix ('mass', 'damping', 'stiffness') as a full symmetric sparse matrix."""
@@ -125,6 +126,7 @@ def assemble_track(track: Track) -> TrackSystem:
     damping = np.zeros((n_dof, p + 1))
     stiffness = np.zeros((n_dof, p + 1))
     bounds = [(s.start, s.end, s.stiffness, s.damping) for s in track.foundation]
+    element_matrices = np.zeros((n_el, 3, 4, 4))
     for e in range(n_el):
         x0, x1 = e * l, (e + 1) * l
         kf = np.zeros((4, 4))
@@ -137,6 +139,7 @@ def assemble_track(track: Track) -> TrackSystem:
                 cf += c * integral
         ke = kb + kf
         ce = cf + mu * kb
+        element_matrices[e] = (ke, ce, me)
         dofs = element_dofs[e]
         for a_ in range(4):
             i = dofs[a_]
@@ -160,6 +163,7 @@ def assemble_track(track: Track) -> TrackSystem:
         damping=damping,
         stiffness=stiffness,
         bending_stiffness=ej,
+        element_matrices=element_matrices,
     )
 
 
@@ -193,22 +197,3 @@ def nodal_displacements(system: TrackSystem, u: np.ndarray) -> np.ndarray:
     out = np.zeros(u.shape[:-1] + (len(d),))
     out[..., d >= 0] = u[..., d[d >= 0]]
     return out
-
-
-def nodal_curvatures(system: TrackSystem, u: np.ndarray) -> np.ndarray:
-    """w'' at every node, the mean of the adjacent elements' end values, from ``u`` (..., n_dof)."""
-    u = np.asarray(u)
-    l = system.element_length
-    full = np.concatenate([u, np.zeros(u.shape[:-1] + (1,))], axis=-1)  # index -1 -> 0
-    ed = np.where(system.element_dofs < 0, u.shape[-1], system.element_dofs)
-    ue = full[..., ed]  # (..., n_el, 4)
-    left = ue @ hermite_shape_dxx(0.0, l)
-    right = ue @ hermite_shape_dxx(1.0, l)
-    n_nodes = system.n_elements + 1
-    out = np.zeros(u.shape[:-1] + (n_nodes,))
-    count = np.zeros(n_nodes)
-    out[..., :-1] += left
-    out[..., 1:] += right
-    count[:-1] += 1
-    count[1:] += 1
-    return out / count

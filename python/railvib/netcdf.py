@@ -53,9 +53,9 @@ def result_to_dataset(result):
         "track_displacement": (ts, result.track_displacement, "m", "track displacement at fixed sections"),
         "track_velocity": (ts, result.track_velocity, "m/s", "track velocity at fixed sections"),
         "track_acceleration": (ts, result.track_acceleration, "m/s^2", "track acceleration at fixed sections"),
-        "bending_moment": (ts, result.bending_moment, "N m", "track (all rails) bending moment -EJ w'' at fixed sections, sagging positive (at a node: mean of the two elements)"),
+        "bending_moment": (ts, result.bending_moment, "N m", "track (all rails) bending moment at fixed sections, sagging positive: at nodes from element equilibrium, elsewhere -EJ w''"),
         "track_displacement_field": (("field_time", "node"), result.track_displacement_field, "m", "track displacement at every node"),
-        "bending_moment_field": (("field_time", "node"), result.bending_moment_field, "N m", "track bending moment at every node (mean of adjacent elements)"),
+        "bending_moment_field": (("field_time", "node"), result.bending_moment_field, "N m", "track bending moment at every node, from element equilibrium, sagging positive"),
     }
     ev = result.events
     data["min_contact_force"] = (("wheelset",), result.min_contact_force, "N", "smallest contact force over every time step")

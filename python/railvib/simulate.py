@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from .beam import assemble_track, nodal_curvatures, nodal_displacements
+from .beam import assemble_track, nodal_displacements
 from .case import Case
 from .contact import get_law
 from .errors import CaseError, ConvergenceError, DivergenceError, SimulationError
@@ -143,6 +143,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
             init_track_v=_vector("track_velocity", init.track_velocity, system.n_dof),
             init_vehicle_u=_vector("vehicle_displacement", init.vehicle_displacement, layout.n_dof),
             init_vehicle_v=_vector("vehicle_velocity", init.vehicle_velocity, layout.n_dof),
+            element_matrices=np.ascontiguousarray(system.element_matrices.ravel()),
         )
         raw = _run_core(kwargs, n_steps, progress)
     except _core.DivergedError as exc:
@@ -186,11 +187,11 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
         track_displacement=grid("section_displacement", n_s),
         track_velocity=grid("section_velocity", n_s),
         track_acceleration=grid("section_acceleration", n_s),
-        bending_moment=-ej * grid("section_curvature", n_s),
+        bending_moment=np.where(np.isfinite(grid("section_moment", n_s)), grid("section_moment", n_s), -ej * grid("section_curvature", n_s)),
         node_positions=system.node_positions,
         field_time=raw["field_time"],
         track_displacement_field=nodal_displacements(system, field_u),
-        bending_moment_field=-ej * nodal_curvatures(system, field_u),
+        bending_moment_field=raw["field_moment"].reshape(raw["n_fields"], system.n_elements + 1),
         track_state_displacement=field_u,
         track_state_velocity=raw["field_velocity"].reshape(raw["n_fields"], system.n_dof),
         min_contact_force=raw["min_contact_force"],

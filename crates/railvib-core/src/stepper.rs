@@ -35,6 +35,10 @@ pub struct Track {
     pub n_elements: usize,
     /// `4 * n_elements` free-DOF indices of `[w1, w1', w2, w2']`; negative = constrained.
     pub element_dofs: Vec<i64>,
+    /// Optional `n_elements * 48` values: each element's stiffness, damping and mass matrices
+    /// (4 x 4 row-major, in that order), for bending moments recovered from element
+    /// equilibrium at nodes. Empty: no recovered moments.
+    pub element_matrices: Vec<f64>,
 }
 
 /// All vehicle DOFs: a block-diagonal system, one dense block per vehicle.
@@ -115,10 +119,16 @@ pub struct Histories {
     pub section_velocity: Vec<f64>,
     pub section_acceleration: Vec<f64>,
     pub section_curvature: Vec<f64>,
+    /// Bending moment at sections on nodes, recovered from element equilibrium (NaN elsewhere
+    /// or without element matrices) [N m].
+    pub section_moment: Vec<f64>,
     pub n_fields: usize,
     pub field_time: Vec<f64>,
     pub field_displacement: Vec<f64>,
     pub field_velocity: Vec<f64>,
+    /// Recovered bending moment at every node (`n_fields * (n_elements + 1)`; empty without
+    /// element matrices) [N m].
+    pub field_moment: Vec<f64>,
     /// Smallest contact force of each wheel over every step [N] and when it occurred [s].
     pub min_contact_force: Vec<f64>,
     pub min_contact_force_time: Vec<f64>,
@@ -147,6 +157,7 @@ pub struct LossEvent {
 struct Position {
     on_track: bool,
     element: usize,
+    xi: f64,
     dofs: [i64; 4],
     shape: Shape,
 }
@@ -166,7 +177,7 @@ impl Position {
                         shape.ddn[k] = 0.0;
                     }
                 }
-                Position { on_track: true, element: e, dofs, shape }
+                Position { on_track: true, element: e, xi, dofs, shape }
             }
         }
     }
@@ -302,6 +313,10 @@ fn validate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings, ini
     if track.element_dofs.len() != 4 * track.n_elements {
         return Err(CoreError::input("element_dofs", format!("has {} entries, expected {}", track.element_dofs.len(), 4 * track.n_elements)));
     }
+    if !track.element_matrices.is_empty() && track.element_matrices.len() != 48 * track.n_elements {
+        return Err(CoreError::input("element_matrices", format!("has {} values, expected 0 or 48 * {}", track.element_matrices.len(), track.n_elements)));
+    }
+    check_finite("element_matrices", &track.element_matrices)?;
     if let Some(d) = track.element_dofs.iter().find(|&&d| d >= n_t as i64) {
         return Err(CoreError::input("element_dofs", format!("index {d} >= number of track DOFs {n_t}")));
     }
@@ -433,6 +448,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     let n_rec = set.n_steps / every + 1;
     let n_sec = set.sections.len();
     let n_vr = if set.record_vehicles { n_v } else { 0 };
+    let has_elements = !track.element_matrices.is_empty();
     let n_fields = if set.field_every > 0 { set.n_steps / set.field_every + 1 } else { 0 };
     let mut h = Histories {
         n_records: n_rec,
@@ -451,10 +467,12 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         section_velocity: vec![0.0; n_rec * n_sec],
         section_acceleration: vec![0.0; n_rec * n_sec],
         section_curvature: vec![0.0; n_rec * n_sec],
+        section_moment: vec![f64::NAN; n_rec * n_sec],
         n_fields,
         field_time: vec![0.0; n_fields],
         field_displacement: vec![0.0; n_fields * n_t],
         field_velocity: vec![0.0; n_fields * n_t],
+        field_moment: vec![0.0; if has_elements { n_fields * (track.n_elements + 1) } else { 0 }],
         min_contact_force: wheels.iter().map(|w| w.static_load).collect(),
         min_contact_force_time: vec![0.0; n_w],
         events: Vec::new(),
@@ -464,7 +482,7 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     };
     // a section on an interior node reads its curvature as the mean of the two elements
     // there (w'' of cubic elements jumps at nodes), like the whole-track field output
-    let sections: Vec<(Position, Option<Position>)> = set
+    let sections: Vec<(Position, Option<Position>, Option<usize>)> = set
         .sections
         .iter()
         .map(|&x| {
@@ -487,7 +505,12 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             } else {
                 None
             };
-            (p, left)
+            let node = match locate(x, track.element_length, track.n_elements) {
+                Some((e, xi)) if xi < 1e-12 => Some(e),
+                Some((e, xi)) if xi > 1.0 - 1e-12 => Some(e + 1),
+                _ => None,
+            };
+            (p, left, node.filter(|_| has_elements))
         })
         .collect();
     let mut f_all = vec![0.0; n_w];
@@ -523,12 +546,15 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
             h.vehicle_velocity[r * n_vr..(r + 1) * n_vr].copy_from_slice(v_v);
             h.vehicle_acceleration[r * n_vr..(r + 1) * n_vr].copy_from_slice(a_v);
         }
-        for (s, (p, left)) in sections.iter().enumerate() {
+        for (s, (p, left, node)) in sections.iter().enumerate() {
             let (w, _, mut curv) = p.interpolate(u_t);
             if let Some(q) = left {
                 curv = 0.5 * (curv + q.interpolate(u_t).2);
             }
             let k = r * n_sec + s;
+            if let Some(nd) = node {
+                h.section_moment[k] = nodal_moment(track, *nd, u_t, v_t, a_t, wheels, pos, f_all);
+            }
             h.section_displacement[k] = w;
             h.section_velocity[k] = p.interpolate(v_t).0;
             h.section_acceleration[k] = p.interpolate(a_t).0;
@@ -539,9 +565,18 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         f_all[j] = f[i];
     }
     record(&mut h, 0, 0.0, &pos, &f_all, &u_t, &v_t, &a_t, &u_v, &v_v, &a_v);
+    let n_nodes_all = track.n_elements + 1;
+    let field_moments = |h: &mut Histories, r: usize, pos: &[Position], f_all: &[f64], u_t: &[f64], v_t: &[f64], a_t: &[f64]| {
+        if has_elements {
+            for nd in 0..n_nodes_all {
+                h.field_moment[r * n_nodes_all + nd] = nodal_moment(track, nd, u_t, v_t, a_t, wheels, pos, f_all);
+            }
+        }
+    };
     if n_fields > 0 {
         h.field_displacement[..n_t].copy_from_slice(&u_t);
         h.field_velocity[..n_t].copy_from_slice(&v_t);
+        field_moments(&mut h, 0, &pos, &f_all, &u_t, &v_t, &a_t);
     }
 
     // node-to-DOF map and the cache of inverse columns
@@ -857,9 +892,13 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
         }
         if set.field_every > 0 && step % set.field_every == 0 {
             let r = step / set.field_every;
+            for (i, &j) in coupled.iter().enumerate() {
+                f_all[j] = f[i];
+            }
             h.field_time[r] = t;
             h.field_displacement[r * n_t..(r + 1) * n_t].copy_from_slice(&u_t);
             h.field_velocity[r * n_t..(r + 1) * n_t].copy_from_slice(&v_t);
+            field_moments(&mut h, r, &pos, &f_all, &u_t, &v_t, &a_t);
         }
     }
     if let Some(p) = &set.progress {
@@ -874,6 +913,37 @@ pub fn simulate(track: &Track, veh: &Vehicles, wheels: &[Wheel], set: &Settings,
     }
     h.events.sort_by(|a, b| a.start_time.partial_cmp(&b.start_time).unwrap().then(a.wheel.cmp(&b.wheel)));
     Ok(h)
+}
+
+/// Bending moment (sagging positive) at `node` from the equilibrium of one adjacent element:
+/// the end forces `K_e u_e + C_e v_e + M_e a_e - (wheel forces on the element)` are what the
+/// rest of the beam applies to it, and the rotation component at an element's left end is the
+/// moment there (minus it at a right end). Both neighbours give the same value (their sum is
+/// the assembled equation of the node's rotation); at a clamped end it is the reaction.
+/// This converges much faster than `-EJ w''` of the cubic elements.
+#[allow(clippy::too_many_arguments)]
+fn nodal_moment(track: &Track, node: usize, u: &[f64], v: &[f64], a: &[f64], wheels: &[Wheel], pos: &[Position], f_all: &[f64]) -> f64 {
+    let n_el = track.n_elements;
+    let (e, row, sign) = if node < n_el { (node, 1, 1.0) } else { (n_el - 1, 3, -1.0) };
+    let mats = &track.element_matrices[e * 48..(e + 1) * 48];
+    let dofs = &track.element_dofs[4 * e..4 * e + 4];
+    let mut f = 0.0;
+    for b in 0..4 {
+        if dofs[b] < 0 {
+            continue;
+        }
+        let d = dofs[b] as usize;
+        f += mats[row * 4 + b] * u[d] + mats[16 + row * 4 + b] * v[d] + mats[32 + row * 4 + b] * a[d];
+    }
+    for (j, w) in wheels.iter().enumerate() {
+        let p = &pos[j];
+        if p.on_track && p.element == e {
+            // the full shape function: at a clamped end the load's moment is a reaction too
+            let n = hermite(p.xi, track.element_length).n[row];
+            f -= n * (w.static_load + f_all[j]);
+        }
+    }
+    sign * f
 }
 
 /// The contact-force system of one step: `g = g0 + G f`, `gdot = gd0 + H f` over the coupled
@@ -1185,7 +1255,7 @@ mod tests {
                 }
             }
         }
-        let track = Track { mass, damping: damp, stiffness: stiff, element_length: l, n_elements: n_el, element_dofs };
+        let track = Track { mass, damping: damp, stiffness: stiff, element_length: l, n_elements: n_el, element_dofs, element_matrices: Vec::new() };
         let vehicles = Vehicles { block_sizes: vec![1], mass: vec![30.0], damping: vec![0.0], stiffness: vec![0.0] };
         let wheels = vec![Wheel { offset: 0.0, dof: Some(0), static_load: 3000.0, law: ContactLaw::Linear { stiffness: 2.0e7, damping: 5.0e2, static_load: 3000.0, one_sided: false } }];
         let settings = Settings {

@@ -90,7 +90,7 @@ fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<Co
     wheel_offset, wheel_dof, wheel_static_load, wheel_law, wheel_law_params,
     dt, beta, gamma, n_steps, speed, lead_start, every, sections, field_every, record_vehicles,
     newton_tol, newton_max_iter, divergence_limit,
-    init_track_u, init_track_v, init_vehicle_u, init_vehicle_v, progress=None))]
+    init_track_u, init_track_v, init_vehicle_u, init_vehicle_v, element_matrices=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -126,6 +126,7 @@ fn simulate<'py>(
     init_track_v: PyReadonlyArray1<'py, f64>,
     init_vehicle_u: PyReadonlyArray1<'py, f64>,
     init_vehicle_v: PyReadonlyArray1<'py, f64>,
+    element_matrices: Option<PyReadonlyArray1<'py, f64>>,
     progress: Option<PyRef<'py, Progress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = half_bandwidth;
@@ -145,6 +146,10 @@ fn simulate<'py>(
         element_length,
         n_elements: element_dofs.len() / 4,
         element_dofs,
+        element_matrices: match &element_matrices {
+            Some(a) => vec_of("element_matrices", a)?,
+            None => Vec::new(),
+        },
     };
     let sizes = ivec_of("vehicle_block_sizes", &vehicle_block_sizes)?;
     if sizes.iter().any(|&s| s <= 0) {
@@ -232,6 +237,8 @@ fn simulate<'py>(
         ("section_velocity", h.section_velocity),
         ("section_acceleration", h.section_acceleration),
         ("section_curvature", h.section_curvature),
+        ("section_moment", h.section_moment),
+        ("field_moment", h.field_moment),
         ("field_time", h.field_time),
         ("field_displacement", h.field_displacement),
         ("field_velocity", h.field_velocity),
