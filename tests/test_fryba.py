@@ -20,30 +20,25 @@ P = 1.0e5
 K = 1.3e8
 
 
-def steady_deflection(xi, ej, m, k, c, v):
-    roots = np.roots([ej, 0.0, m * v * v, -c * v, k])
-    dp = np.polyder(np.poly1d([ej, 0.0, m * v * v, -c * v, k]))
+def steady_derivative(xi, ej, m, k, c, v, order=0):
+    """d^order W / d xi^order of the steady state: the residue sum with r^order e^{r xi}."""
+    coeffs = [ej, 0.0, m * v * v, -c * v, k]
+    dp = np.polyder(np.poly1d(coeffs))
     xi = np.atleast_1d(xi).astype(float)
     out = np.zeros_like(xi, dtype=complex)
-    for r in roots:
-        term = np.exp(np.outer(xi, [r]))[:, 0] / dp(r)
-        if r.real < 0:
-            out += np.where(xi >= 0, P * term, 0)
-        else:
-            out += np.where(xi < 0, -P * term, 0)
+    for r in np.roots(coeffs):
+        term = r**order * np.exp(r * xi) / dp(r)
+        out += np.where(xi >= 0, P * term, 0) if r.real < 0 else np.where(xi < 0, -P * term, 0)
     return out.real
 
 
+def steady_deflection(xi, ej, m, k, c, v):
+    return steady_derivative(xi, ej, m, k, c, v)
+
+
 def steady_moment(xi, ej, m, k, c, v):
-    """-EJ W''(xi) of the steady state: the same residue sum with r^2 e^{r xi}."""
-    roots = np.roots([ej, 0.0, m * v * v, -c * v, k])
-    dp = np.polyder(np.poly1d([ej, 0.0, m * v * v, -c * v, k]))
-    xi = np.atleast_1d(xi).astype(float)
-    out = np.zeros_like(xi, dtype=complex)
-    for r in roots:
-        term = r * r * np.exp(np.outer(xi, [r]))[:, 0] / dp(r)
-        out += np.where(xi >= 0, P * term, 0) if r.real < 0 else np.where(xi < 0, -P * term, 0)
-    return -ej * out.real
+    """-EJ W''(xi) of the steady state."""
+    return -ej * steady_derivative(xi, ej, m, k, c, v, order=2)
 
 
 def test_closed_form_reduces_to_hetenyi_at_rest():
