@@ -4,15 +4,9 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from railvib.beam import (
-    assemble_track,
-    element_bending_stiffness,
-    element_consistent_mass,
-    hermite_shape,
-    hermite_shape_dxx,
-    interpolation_vector,
-    shape_integral,
-)
+from railvib import FoundationSegment
+from conftest import RAIL_60E1, replace
+from railvib.beam import assemble_track, interpolation_vector
 from conftest import uniform_track
 
 GX, GW = np.polynomial.legendre.leggauss(6)
@@ -23,30 +17,55 @@ def gauss_integral(f, length):
     return 0.5 * length * sum(w * f(x) for x, w in zip(xs, GW))
 
 
+def shapes(xi, l):
+    """Hermite shape functions and their second x-derivative (the test's own copy, an oracle)."""
+    n = np.array([1 - 3 * xi**2 + 2 * xi**3, l * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3, l * (xi**3 - xi**2)])
+    ddn = np.array([(12 * xi - 6) / l**2, (6 * xi - 4) / l, (6 - 12 * xi) / l**2, (6 * xi - 2) / l])
+    return n, ddn
+
+
 @pytest.mark.parametrize("length", [0.25, 0.5, 1.3])
 def test_element_matrices_equal_their_closed_forms(length):
-    ej, m = 1.276e7, 120.42
+    """The core's element matrices: bending stiffness and consistent mass in closed form, both
+    the Galerkin integrals of the Hermite shapes, and the foundation term k * int N^T N."""
     l = length
+    k_found, c_found, mu = 1.3e8, 4.0e4, 2e-4
+    rail = replace(RAIL_60E1, retardation_time=mu)
+    track = uniform_track(length=20 * l, element_length=l, stiffness=k_found, damping=c_found, rail=rail)
+    ej, m = track.bending_stiffness, track.mass_per_length
+    ke, ce, me = assemble_track(track).element_matrices(7)
     kb_closed = ej / l**3 * np.array([[12, 6 * l, -12, 6 * l], [6 * l, 4 * l * l, -6 * l, 2 * l * l], [-12, -6 * l, 12, -6 * l], [6 * l, 2 * l * l, -6 * l, 4 * l * l]])
-    m_closed = m * l / 420 * np.array([[156, 22 * l, 54, -13 * l], [22 * l, 4 * l * l, 13 * l, -3 * l * l], [54, 13 * l, 156, -22 * l], [-13 * l, -3 * l * l, -22 * l, 4 * l * l]])
-    np.testing.assert_allclose(element_bending_stiffness(l, ej), kb_closed, rtol=1e-14)
-    np.testing.assert_allclose(element_consistent_mass(l, m), m_closed, rtol=1e-14)
-    # and both are the Galerkin integrals of the Hermite shape functions
-    kb_int = gauss_integral(lambda x: ej * np.outer(hermite_shape_dxx(x, l), hermite_shape_dxx(x, l)), l)
-    m_int = gauss_integral(lambda x: m * np.outer(hermite_shape(x, l), hermite_shape(x, l)), l)
+    nn_closed = l / 420 * np.array([[156, 22 * l, 54, -13 * l], [22 * l, 4 * l * l, 13 * l, -3 * l * l], [54, 13 * l, 156, -22 * l], [-13 * l, -3 * l * l, -22 * l, 4 * l * l]])
+    np.testing.assert_allclose(me, m * nn_closed, rtol=1e-14, atol=1e-14 * m)
+    np.testing.assert_allclose(ke, kb_closed + k_found * nn_closed, rtol=1e-12, atol=1e-12 * abs(kb_closed).max())
+    np.testing.assert_allclose(ce, c_found * nn_closed + mu * kb_closed, rtol=1e-12, atol=1e-12 * abs(mu * kb_closed).max())
+    kb_int = gauss_integral(lambda x: ej * np.outer(shapes(x, l)[1], shapes(x, l)[1]), l)
+    nn_int = gauss_integral(lambda x: np.outer(shapes(x, l)[0], shapes(x, l)[0]), l)
     np.testing.assert_allclose(kb_int, kb_closed, rtol=1e-12, atol=1e-9 * abs(kb_closed).max())
-    np.testing.assert_allclose(m_int, m_closed, rtol=1e-12, atol=1e-12 * abs(m_closed).max())
-    np.testing.assert_allclose(shape_integral(l, 0, l), m_closed / m, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(nn_int, nn_closed, rtol=1e-12, atol=1e-15)
 
 
 def test_rigid_body_modes_carry_no_strain_energy_and_full_mass():
-    l, ej, m = 0.5, 1.0e7, 100.0
-    kb = element_bending_stiffness(l, ej)
+    l = 0.5
+    track = uniform_track(length=10.0, element_length=l, stiffness=0.0)
+    ke, _, me = assemble_track(track).element_matrices(3)
     translation = np.array([1.0, 0.0, 1.0, 0.0])
     rotation = np.array([0.0, 1.0, l, 1.0])  # w = x
-    assert np.abs(kb @ translation).max() < 1e-6
-    assert np.abs(kb @ rotation).max() < 1e-6
-    assert translation @ element_consistent_mass(l, m) @ translation == pytest.approx(m * l, rel=1e-14)
+    assert np.abs(ke @ translation).max() < 1e-6
+    assert np.abs(ke @ rotation).max() < 1e-6
+    assert translation @ me @ translation == pytest.approx(track.mass_per_length * l, rel=1e-14)
+
+
+def test_a_foundation_step_inside_an_element_is_integrated_exactly():
+    """A segment boundary at 30 % of an element: the element's foundation matrix is the
+    Gauss integral of k(x) N^T N over both parts."""
+    l = 1.0
+    segs = (FoundationSegment(0.0, 5.3, 1.0e8, 0.0), FoundationSegment(5.3, 10.0, 3.0e8, 0.0))
+    track = replace(uniform_track(length=10.0, element_length=l), foundation=segs)
+    bare = assemble_track(replace(track, foundation=(FoundationSegment(0.0, 10.0, 0.0, 0.0),))).element_matrices(5)[0]
+    ke = assemble_track(track).element_matrices(5)[0]
+    part = lambda a, b: (b - a) * sum(w * np.outer(shapes((a + (b - a) * x) / l, l)[0], shapes((a + (b - a) * x) / l, l)[0]) for x, w in zip(0.5 * (GX + 1), 0.5 * GW))
+    np.testing.assert_allclose(ke - bare, 1.0e8 * part(0.0, 0.3) + 3.0e8 * part(0.3, 1.0), rtol=1e-12, atol=1e-6)
 
 
 @pytest.mark.parametrize("a_frac", [0.3, 0.5])

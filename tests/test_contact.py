@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import railvib
-from railvib.contact import CONTACT_LAWS, hertz_constant, linearized_hertz_stiffness
+from railvib.contact import CONTACT_LAWS, evaluate, hertz_constant, linearized_hertz_stiffness
 
 
 def test_reference_derived_values(reference_case):
@@ -24,16 +24,43 @@ def test_linearized_stiffness_is_the_hertz_tangent():
     assert 1.5 * c_h * math.sqrt(delta0) == pytest.approx(linearized_hertz_stiffness(q, e_mod, nu, rw, rr), rel=1e-12)
 
 
+def published_law(law, p, q, g, gd):
+    """The test's own statement of each law for one wheel: linear laws about the static state,
+    Hertz laws on the total compression (two-sided: odd extension)."""
+    if not law.nonlinear:
+        return q + p.stiffness * g + p.damping * gd
+    d = p.static_compression + g
+    return p.stiffness * np.sign(d) * np.abs(d) ** 1.5 + p.damping * np.abs(d) ** law.damping_exponent * gd
+
+
+@pytest.mark.parametrize("one_sided", [False, True])
 @pytest.mark.parametrize("name", sorted(CONTACT_LAWS))
-def test_every_law_gives_static_load_at_zero_compression_and_consistent_derivatives(name, reference_case):
+def test_every_law_in_the_core_is_the_published_law_with_consistent_derivatives(name, one_sided, reference_case):
+    """Each law of the registry, evaluated through the binding to the core (its one copy):
+    the static load at zero compression increment, the published formula (a wheelset is two
+    wheels in parallel), no tension when one-sided, and derivatives equal to finite differences."""
     law = CONTACT_LAWS[name]
-    p = law.wheel_parameters(reference_case.contact, 68055.0, 1200.0, 0.46, 0.3)
-    assert law.force(p, 68055.0, 0.0, 0.0) == pytest.approx(68055.0)
-    kd = law.derivatives(p, 1e-5, 0.01)
-    h = 1e-9
-    fd = (law.force(p, 68055.0, 1e-5 + h, 0.01) - law.force(p, 68055.0, 1e-5 - h, 0.01)) / (2 * h)
-    assert fd == pytest.approx(kd[0], rel=1e-5)
+    q = 68055.0
+    p = law.wheel_parameters(reference_case.contact, q, 1200.0, 0.46, 0.3)
+    core = law.core_law(p, one_sided)
+    g = np.array([0.0, 1e-5, -2e-5, 3e-5, -0.5 * p.static_compression])
+    gd = np.array([0.0, 0.01, -0.02, 0.05, 0.01])
+    force, dg, dgd = evaluate(core, 2 * q, g, gd)
+    assert force[0] == pytest.approx(0.0, abs=1e-9 * q)
+    expected = 2 * published_law(law, p, q, g, gd) - 2 * q
+    if one_sided:
+        expected = np.maximum(expected, -2 * q)
+    np.testing.assert_allclose(force, expected, rtol=1e-12, atol=1e-9 * q)
+    h = 1e-10
+    fd = (evaluate(core, 2 * q, g + h, gd)[0] - evaluate(core, 2 * q, g - h, gd)[0]) / (2 * h)
+    np.testing.assert_allclose(dg, fd, rtol=1e-5, atol=1e-6 * abs(dg).max())
+    fd = (evaluate(core, 2 * q, g, gd + 1e-6)[0] - evaluate(core, 2 * q, g, gd - 1e-6)[0]) / 2e-6
+    np.testing.assert_allclose(dgd, fd, rtol=1e-5, atol=1e-9)
     assert p.damping > 0 if law.damped else p.damping == 0
+    # a lifted wheel carries nothing
+    if one_sided:
+        lifted = evaluate(core, 2 * q, np.array([-2 * p.static_compression - 1e-6]), np.array([0.0]))[0]
+        assert lifted[0] == -2 * q
 
 
 def test_explicit_parameters_override_the_formulas(reference_case):

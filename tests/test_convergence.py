@@ -7,7 +7,7 @@ import pytest
 
 import railvib
 from railvib.beam import assemble_track
-from railvib.integrators import NEWMARK_SCHEMES
+from railvib.integrators import SCHEMES
 
 DTS = [8e-4, 4e-4, 2e-4, 1e-4, 5e-5]
 
@@ -103,21 +103,24 @@ def test_energy_is_conserved_in_an_undamped_free_run():
     assert energy_d[-1] < energy_d[0] - 1e-3 * strain.max()
 
 
-@pytest.mark.parametrize("name", sorted(NEWMARK_SCHEMES))
-def test_every_newmark_scheme_has_its_declared_order(name):
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_every_scheme_has_its_declared_order(name):
     """A vehicle standing on rigid track, its body set bouncing and pitching: the observed
     order in dt of each registered scheme is the one it declares. (The stiff wheel-on-contact
     modes are left at rest: a numerically damped scheme wipes them out at coarse steps, which
-    hides its order.) The steps are small enough for the conditionally stable schemes."""
-    scheme = NEWMARK_SCHEMES[name]
+    hides its order.) The steps are small enough for the conditionally stable schemes; for the
+    explicit Zhai scheme the (unloaded) track gets 2 m elements, which raises its stability limit
+    above the coarsest step."""
+    scheme = SCHEMES[name]
     base = railvib.example_case()
     veh = dataclasses.replace(base.train.vehicles[0], count=1)
     case = dataclasses.replace(base, train=dataclasses.replace(base.train, vehicles=(veh,), speed=0.0, start_position=-30.0))
-    case = case.with_overrides({"solver.scheme": name, "solver.end_time": 2.0, "output.sections": [], "output.field_every": 0})
+    explicit = scheme.family == "zhai"
+    end, dts = (0.5, [1e-4, 5e-5, 2.5e-5, 1.25e-5]) if explicit else (2.0, [2e-3, 1e-3, 5e-4, 2.5e-4])
+    case = case.with_overrides({"solver.scheme": name, "solver.end_time": end, "track.element_length": 2.0 if explicit else 0.5, "output.sections": [], "output.field_every": 0, "output.envelopes": False})
     v0 = np.zeros(10)
     v0[0], v0[1] = 0.05, 0.002
-    dts = [2e-3, 1e-3, 5e-4, 2.5e-4]
     runs = [railvib.simulate(case.with_overrides({"solver.time_step": dt, "output.every": 2**k}), railvib.InitialState(vehicle_velocity=v0)) for k, dt in enumerate(dts)]
     diffs = [np.abs(a.vehicle_displacement - b.vehicle_displacement).max() for a, b in zip(runs, runs[1:])]
     order = fitted_order(dts[:-1], diffs)
-    assert abs(order - scheme.order) < 0.2, (name, order, diffs)
+    assert abs(order - scheme.order_for(case.solver)) < 0.2, (name, order, diffs)

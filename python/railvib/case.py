@@ -81,6 +81,7 @@ class Case:
         check_fields(self)
         self.track.validate("track")
         self.train.validate("train")
+        self.solver.validate("solver")
         law = get_law(self.contact.law)
         c = self.contact
         if law.nonlinear:

@@ -144,14 +144,6 @@ class LinearHertz:
         k = contact.stiffness or linearized_hertz_stiffness(wheel_load, contact.youngs_modulus, contact.poisson_ratio, wheel_radius, rail_radius)
         return WheelParameters(stiffness=k, damping=0.0, static_compression=wheel_load / k)
 
-    @staticmethod
-    def force(parameters: WheelParameters, wheel_load: float, compression: float, rate: float) -> float:
-        """Per-wheel force for the dynamic compression ``compression`` (static part excluded), two-sided."""
-        return wheel_load + parameters.stiffness * compression + parameters.damping * rate
-
-    @staticmethod
-    def derivatives(parameters: WheelParameters, compression: float, rate: float) -> tuple[float, float]:
-        return parameters.stiffness, parameters.damping
 
     def core_law(self, p: WheelParameters, one_sided: bool) -> tuple[str, list[float]]:
         """The compiled core's law for a wheelset (two wheels in parallel)."""
@@ -195,17 +187,6 @@ class Hertz:
             stiffness=c_h, damping=damping, exponent=1.5, damping_exponent=self.damping_exponent, static_compression=delta0, indentation_speed=speed0
         )
 
-    def force(self, parameters: WheelParameters, wheel_load: float, compression: float, rate: float) -> float:
-        """Per-wheel force for the dynamic compression increment (two-sided, odd extension)."""
-        d = parameters.static_compression + compression
-        return parameters.stiffness * math.copysign(abs(d) ** 1.5, d) + parameters.damping * abs(d) ** parameters.damping_exponent * rate
-
-    def derivatives(self, parameters: WheelParameters, compression: float, rate: float) -> tuple[float, float]:
-        d = parameters.static_compression + compression
-        a = abs(d)
-        p = parameters.damping_exponent
-        dk = 1.5 * parameters.stiffness * a**0.5 + parameters.damping * p * math.copysign(a ** (p - 1), d) * rate
-        return dk, parameters.damping * a**p
 
     def core_law(self, p: WheelParameters, one_sided: bool) -> tuple[str, list[float]]:
         return "power", [2 * p.stiffness, p.exponent, 2 * p.damping, p.damping_exponent, p.static_compression, float(one_sided)]
@@ -247,6 +228,22 @@ CONTACT_LAWS = {
     law.name: law
     for law in (LinearHertz(), LinearHertzDamped(), Hertz(), HertzLeeWang(), HertzLankaraniNikravesh(), HertzLankaraniNikraveshDelta2())
 }
+
+
+def evaluate(core_law: tuple[str, list[float]], static_load: float, compression, rate):
+    """Evaluate a wheelset's law in the compiled core (the one copy of every law): the
+    dynamic force ``R - Q`` [N] and its derivatives by the compression increment ``g = V - W``
+    and its rate, for arrays ``compression`` [m] and ``rate`` [m/s].
+
+    ``core_law`` is what :meth:`LinearHertz.core_law` (or any law's ``core_law``) returns."""
+    import numpy as np
+
+    from . import _core
+
+    g = np.ascontiguousarray(np.atleast_1d(compression), dtype=float)
+    gd = np.ascontiguousarray(np.broadcast_to(np.atleast_1d(rate), g.shape), dtype=float)
+    name, params = core_law
+    return _core.contact_law(name, list(map(float, params)), float(static_load), g, gd)
 
 
 def get_law(name: str, path: str = "contact.law"):

@@ -68,11 +68,20 @@ def result_to_dataset(result):
     data["event_start_position"] = (("event",), ev.start_position, "m", "wheelset position at lift-off")
     data["event_duration"] = (("event",), ev.duration, "s", "duration of the contact loss")
     data["event_ended"] = (("event",), ev.ended.astype(np.int8), "1", "1 if contact was regained before the end of the run")
-    w_rail = case.track.rail.section_modulus
-    if w_rail is not None:
-        count = case.track.rail.count
-        data["rail_stress"] = (ts, result.bending_moment / count / w_rail, "Pa", "rail foot bending stress at fixed sections (tension positive)")
-        data["rail_stress_field"] = (("field_time", "node"), result.bending_moment_field / count / w_rail, "Pa", "rail foot bending stress at every node")
+    if len(result.track_displacement_max):
+        nd = ("node",)
+        for quantity, unit, what in (("track_displacement", "m", "track displacement"), ("bending_moment", "N m", "bending moment (all rails, sagging positive)")):
+            for ext in ("max", "min"):
+                word = "largest" if ext == "max" else "smallest"
+                data[f"{quantity}_{ext}"] = (nd, getattr(result, f"{quantity}_{ext}"), unit, f"{word} {what} at the node over every time step")
+                data[f"{quantity}_{ext}_time"] = (nd, getattr(result, f"{quantity}_{ext}_time"), "s", f"time of the {word} {what}")
+    stress = result.rail_stress()
+    if stress is not None:
+        data["rail_stress"] = (ts, stress["sections"], "Pa", "rail foot bending stress at fixed sections (tension positive)")
+        data["rail_stress_field"] = (("field_time", "node"), stress["field"], "Pa", "rail foot bending stress at every node")
+        if "max" in stress:
+            data["rail_stress_max"] = (("node",), stress["max"], "Pa", "largest rail foot bending stress at the node over every time step (tension positive)")
+            data["rail_stress_min"] = (("node",), stress["min"], "Pa", "smallest rail foot bending stress at the node over every time step")
     variables = {name: (dims, np.asarray(values), {"units": unit, "long_name": doc}) for name, (dims, values, unit, doc) in data.items()}
     ds = xr.Dataset(variables, coords=coords)
     ds.attrs.update(

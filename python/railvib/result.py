@@ -72,12 +72,87 @@ class Result:
     min_contact_force: np.ndarray  # per wheelset, over every time step [N]
     min_contact_force_time: np.ndarray
     events: ContactLossEvents
+    # per-node envelopes over every time step (empty when output.envelopes is false)
+    track_displacement_max: np.ndarray = None
+    track_displacement_max_time: np.ndarray = None
+    track_displacement_min: np.ndarray = None
+    track_displacement_min_time: np.ndarray = None
+    bending_moment_max: np.ndarray = None
+    bending_moment_max_time: np.ndarray = None
+    bending_moment_min: np.ndarray = None
+    bending_moment_min_time: np.ndarray = None
     newton_iterations: int = 0
     newton_max_iterations: int = 0
     fallback_steps: int = 0  # steps solved by the Gauss-Seidel fallback (lift-off/landing)
     n_steps: int = 0
     n_dof: int = 0
     solver_seconds: float = 0.0
+
+    @classmethod
+    def from_core(cls, case: Case, layout, raw: dict, contact_stiffness, contact_damping, n_steps: int, solver_seconds: float) -> "Result":
+        """A result from the core's named arrays."""
+        n_el = case.track.n_elements
+        empty = np.zeros(0)
+        env = {
+            name: raw.get(key, empty)
+            for name, key in [
+                ("track_displacement_max", "node_displacement_max"),
+                ("track_displacement_max_time", "node_displacement_max_time"),
+                ("track_displacement_min", "node_displacement_min"),
+                ("track_displacement_min_time", "node_displacement_min_time"),
+                ("bending_moment_max", "node_moment_max"),
+                ("bending_moment_max_time", "node_moment_max_time"),
+                ("bending_moment_min", "node_moment_min"),
+                ("bending_moment_min_time", "node_moment_min_time"),
+            ]
+        }
+        return cls(
+            case=case,
+            time=raw["time"],
+            wheelset_offset=layout.offsets,
+            vehicle_of_wheelset=layout.vehicle_of_wheelset,
+            static_load=layout.static_loads,
+            contact_stiffness=contact_stiffness,
+            contact_damping=contact_damping,
+            contact_force=raw["contact_force"],
+            wheelset_displacement=raw["wheel_displacement"],
+            wheelset_velocity=raw["wheel_velocity"],
+            wheelset_acceleration=raw["wheel_acceleration"],
+            rail_displacement_under_wheel=raw["rail_displacement"],
+            rail_velocity_under_wheel=raw["rail_velocity"],
+            rail_acceleration_under_wheel=raw["rail_acceleration"],
+            vehicle_dof_names=list(layout.dof_names) if case.output.vehicles else [],
+            vehicle_displacement=raw["vehicle_displacement"],
+            vehicle_velocity=raw["vehicle_velocity"],
+            vehicle_acceleration=raw["vehicle_acceleration"],
+            sections=np.array(case.output.sections, dtype=float),
+            track_displacement=raw["section_displacement"],
+            track_velocity=raw["section_velocity"],
+            track_acceleration=raw["section_acceleration"],
+            bending_moment=raw["section_moment"],
+            node_positions=np.arange(n_el + 1) * (case.track.length / n_el),
+            field_time=raw["field_time"],
+            track_displacement_field=raw["field_node_displacement"],
+            bending_moment_field=raw["field_moment"],
+            track_state_displacement=raw["field_displacement"],
+            track_state_velocity=raw["field_velocity"],
+            min_contact_force=raw["min_contact_force"],
+            min_contact_force_time=raw["min_contact_force_time"],
+            events=ContactLossEvents(
+                wheelset=raw["event_wheel"] + 1,
+                start_time=raw["event_start_time"],
+                end_time=raw["event_end_time"],
+                start_position=raw["event_start_position"],
+                ended=raw["event_ended"],
+            ),
+            newton_iterations=int(raw["newton_iterations"]),
+            fallback_steps=int(raw["fallback_steps"]),
+            newton_max_iterations=int(raw["newton_max_iterations"]),
+            n_steps=n_steps,
+            n_dof=raw["field_displacement"].shape[1] + layout.n_dof,
+            solver_seconds=solver_seconds,
+            **env,
+        )
 
     @property
     def wheelset_position(self) -> np.ndarray:
@@ -89,6 +164,20 @@ class Result:
     def contact_force_percent(self) -> np.ndarray:
         """Contact force as a percentage of the static load (100 % = static)."""
         return 100.0 * self.contact_force / self.static_load[None, :]
+
+    def rail_stress(self) -> dict | None:
+        """Rail foot bending stress ``M / (count W)`` [Pa] (tension positive) at the sections
+        (``sections``), in the snapshots (``field``) and as envelopes (``max``, ``min``) when
+        the rail's section modulus is given; ``None`` otherwise."""
+        rail = self.case.track.rail
+        if rail.section_modulus is None:
+            return None
+        scale = 1.0 / (rail.count * rail.section_modulus)
+        out = {"sections": self.bending_moment * scale, "field": self.bending_moment_field * scale}
+        if self.bending_moment_max is not None and len(self.bending_moment_max):
+            out["max"] = self.bending_moment_max * scale
+            out["min"] = self.bending_moment_min * scale
+        return out
 
     def contact_loss_summary(self) -> str:
         """A few lines for the command line: minimum contact forces and contact-loss events."""

@@ -5,29 +5,49 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .config import each, finite, interval, nonnegative_int, one_of, param, positive, positive_int
-from .integrators import NEWMARK_SCHEMES
+from .errors import CaseError
+from .integrators import SCHEMES, get_scheme
 
 
 @dataclass(frozen=True)
 class Solver:
-    """Newmark-beta integration of the coupled system, implicit, coupling at the new time level."""
+    """Time integration of the coupled system (see :mod:`railvib.integrators`)."""
 
     time_step: float = param(1e-4, unit="s", doc="time step dt", check=positive)
-    scheme: str = param("average-acceleration", doc="Newmark coefficient set", check=one_of(*NEWMARK_SCHEMES))
-    beta: float | None = param(None, doc="Newmark beta (overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
-    gamma: float | None = param(None, doc="Newmark gamma (overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
+    scheme: str = param("average-acceleration", doc="time integrator (railvib.integrators.SCHEMES)", check=one_of(*SCHEMES))
+    beta: float | None = param(None, doc="Newmark beta (Newmark schemes only; overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
+    gamma: float | None = param(None, doc="Newmark gamma (Newmark schemes only; overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
+    alpha: float | None = param(None, doc="HHT alpha in [-1/3, 0] (hht-alpha only; default -0.1)", check=interval(-1.0 / 3.0, 0.0))
+    spectral_radius: float | None = param(None, doc="spectral radius rho_inf in [0, 1] at infinite frequency (generalized-alpha only; default 0.8)", check=interval(0.0, 1.0))
+    psi: float | None = param(None, doc="Zhai's displacement parameter psi (zhai only; default 0.5)", check=interval(0.0, 1.0))
+    phi: float | None = param(None, doc="Zhai's velocity parameter phi (zhai only; default 0.5)", check=interval(0.0, 1.0))
     end_time: float | None = param(None, unit="s", doc="end of the run (default: the leading wheelset reaches x = L)", check=positive)
     newton_tolerance: float = param(1e-10, doc="contact-force residual tolerance, relative to the largest static load", check=positive)
     newton_max_iterations: int = param(30, doc="Newton iterations allowed per step", check=positive_int)
     divergence_limit: float = param(1.0, unit="m", doc="a displacement beyond this stops the run as diverged", check=positive)
 
+    def validate(self, path: str = "solver") -> None:
+        """Scheme parameters are tagged by the scheme: those of another scheme are rejected."""
+        scheme = get_scheme(self.scheme, f"{path}.scheme")
+        for key in sorted({p for s in SCHEMES.values() for p in s.parameters} - set(scheme.parameters)):
+            value = getattr(self, key)
+            if value is not None:
+                owners = [s.name for s in SCHEMES.values() if key in s.parameters]
+                takes = ", ".join(f"{path}.{p}" for p in scheme.parameters)
+                raise CaseError(f"{path}.{key}", value, f"applies to the {' / '.join(repr(o) for o in owners)} scheme(s) only; the {self.scheme!r} scheme takes {takes}")
+
+    @property
+    def integrator(self) -> dict:
+        """The core's named structure of the time integrator."""
+        return SCHEMES[self.scheme].core_integrator(self)
+
     @property
     def newmark_beta(self) -> float:
-        return self.beta if self.beta is not None else NEWMARK_SCHEMES[self.scheme].beta
+        return self.integrator["beta"]
 
     @property
     def newmark_gamma(self) -> float:
-        return self.gamma if self.gamma is not None else NEWMARK_SCHEMES[self.scheme].gamma
+        return self.integrator["gamma"]
 
 
 @dataclass(frozen=True)
@@ -38,3 +58,4 @@ class Output:
     sections: tuple[float, ...] = param((), unit="m", doc="fixed track sections whose response is recorded", check=each(finite))
     field_every: int = param(0, doc="record the whole track every n-th step (0 = never)", check=nonnegative_int)
     vehicles: bool = param(True, doc="record every vehicle DOF (body, bogies, wheelsets); wheelset and contact histories are always kept")
+    envelopes: bool = param(True, doc="per-node maximum and minimum track displacement and bending moment over every time step")

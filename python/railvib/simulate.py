@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from .beam import assemble_track, nodal_displacements
+from .beam import assemble_track, core_track
 from .case import Case
 from .contact import get_law
-from .errors import CaseError, ConvergenceError, DivergenceError, SimulationError
-from .result import ContactLossEvents, Result
+from .errors import ABSENT, CaseError, ConvergenceError, DivergenceError, SimulationError
+from .result import Result
 
 
 @dataclass(frozen=True)
@@ -58,21 +58,71 @@ def contact_parameters(case: Case, layout) -> tuple[np.ndarray, np.ndarray]:
     return k, d
 
 
-def _blocks(layout, index: int) -> np.ndarray:
+def _blocks(layout, index: int) -> list[float]:
     if not layout.blocks:
-        return np.zeros(0)
-    return np.concatenate([b[index].ravel() for b in layout.blocks])
+        return []
+    return np.concatenate([b[index].ravel() for b in layout.blocks]).tolist()
 
 
 def _vector(name: str, value, n: int) -> np.ndarray:
     if value is None:
         return np.zeros(0)
-    a = np.ascontiguousarray(value, dtype=float)
+    try:
+        a = np.ascontiguousarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise CaseError(f"initial_state.{name}", value, f"must be a vector of {n} numbers") from None
     if a.shape != (n,):
         raise CaseError(f"initial_state.{name}", a.shape, f"must be a vector of length {n}")
     if not np.all(np.isfinite(a)):
         raise CaseError(f"initial_state.{name}", "non-finite entries", "must be finite")
     return a
+
+
+def core_problem(case: Case, initial_state: InitialState | None = None) -> dict:
+    """The named structures the core takes for a case: track, vehicles, wheels, integrator,
+    output plan, solver, motion, number of steps and initial state."""
+    layout = case.train.layout()
+    law_names, law_params, _, _ = contact_laws(case, layout)
+    init = initial_state or InitialState()
+    n_t = assemble_track(case.track).n_dof if any(v is not None for v in (init.track_displacement, init.track_velocity)) else 0
+    return dict(
+        track=core_track(case.track),
+        vehicles={
+            "block_sizes": [int(b) for b in layout.block_sizes],
+            "mass": _blocks(layout, 0),
+            "damping": _blocks(layout, 1),
+            "stiffness": _blocks(layout, 2),
+        },
+        wheels={
+            "offset": layout.offsets.tolist(),
+            "dof": [int(d) for d in layout.dofs],
+            "static_load": layout.static_loads.tolist(),
+            "law": law_names,
+            "law_params": law_params.tolist(),
+        },
+        integrator=case.solver.integrator,
+        output={
+            "every": case.output.every,
+            "sections": [float(x) for x in case.output.sections],
+            "field_every": case.output.field_every,
+            "vehicles": case.output.vehicles,
+            "envelopes": case.output.envelopes,
+        },
+        solver={
+            "time_step": case.solver.time_step,
+            "newton_tolerance": case.solver.newton_tolerance,
+            "newton_max_iterations": case.solver.newton_max_iterations,
+            "divergence_limit": case.solver.divergence_limit,
+        },
+        motion={"speed": case.train.speed, "start_position": case.train.start_position},
+        n_steps=case.n_steps,
+        initial={
+            "track_displacement": _vector("track_displacement", init.track_displacement, n_t).tolist(),
+            "track_velocity": _vector("track_velocity", init.track_velocity, n_t).tolist(),
+            "vehicle_displacement": _vector("vehicle_displacement", init.vehicle_displacement, layout.n_dof).tolist(),
+            "vehicle_velocity": _vector("vehicle_velocity", init.vehicle_velocity, layout.n_dof).tolist(),
+        },
+    )
 
 
 def _run_core(kwargs: dict, n_steps: int, progress):
@@ -102,112 +152,20 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
     :class:`~railvib.errors.DivergenceError` when the response blows up.
     """
     case.validate()
-    system = assemble_track(case.track)
     layout = case.train.layout()
-    law_names, law_params, k_contact, d_contact = contact_laws(case, layout)
-    sections = np.array(case.output.sections, dtype=float)
-    init = initial_state or InitialState()
+    _, _, k_contact, d_contact = contact_laws(case, layout)
     n_steps = case.n_steps
     t0 = _time.perf_counter()
     try:
-        kwargs = dict(
-            track_mass=system.mass.ravel(),
-            track_damping=system.damping.ravel(),
-            track_stiffness=system.stiffness.ravel(),
-            half_bandwidth=system.mass.shape[1] - 1,
-            element_length=system.element_length,
-            element_dofs=np.ascontiguousarray(system.element_dofs.ravel(), dtype=np.int64),
-            vehicle_block_sizes=np.ascontiguousarray(layout.block_sizes, dtype=np.int64),
-            vehicle_mass=_blocks(layout, 0),
-            vehicle_damping=_blocks(layout, 1),
-            vehicle_stiffness=_blocks(layout, 2),
-            wheel_offset=layout.offsets,
-            wheel_dof=layout.dofs,
-            wheel_static_load=layout.static_loads,
-            wheel_law=law_names,
-            wheel_law_params=np.ascontiguousarray(law_params),
-            dt=case.solver.time_step,
-            beta=case.solver.newmark_beta,
-            gamma=case.solver.newmark_gamma,
-            n_steps=n_steps,
-            speed=case.train.speed,
-            lead_start=case.train.start_position,
-            every=case.output.every,
-            sections=sections,
-            field_every=case.output.field_every,
-            record_vehicles=case.output.vehicles,
-            newton_tol=case.solver.newton_tolerance,
-            newton_max_iter=case.solver.newton_max_iterations,
-            divergence_limit=case.solver.divergence_limit,
-            init_track_u=_vector("track_displacement", init.track_displacement, system.n_dof),
-            init_track_v=_vector("track_velocity", init.track_velocity, system.n_dof),
-            init_vehicle_u=_vector("vehicle_displacement", init.vehicle_displacement, layout.n_dof),
-            init_vehicle_v=_vector("vehicle_velocity", init.vehicle_velocity, layout.n_dof),
-            element_matrices=np.ascontiguousarray(system.element_matrices.ravel()),
-        )
-        raw = _run_core(kwargs, n_steps, progress)
+        raw = _run_core(core_problem(case, initial_state), n_steps, progress)
     except _core.DivergedError as exc:
         raise DivergenceError(f"{exc}; try a smaller solver.time_step or check the case parameters") from None
     except _core.NewtonError as exc:
         raise ConvergenceError(str(exc)) from None
+    except _core.InputError as exc:
+        field, _, message = str(exc).partition(": ")
+        raise CaseError(field if message else "case", ABSENT, message or field) from None
     except _core.CoreFailure as exc:
         raise SimulationError(str(exc)) from None
     solver_seconds = _time.perf_counter() - t0
-
-    n_rec = raw["n_records"]
-    n_w = layout.n_wheelsets
-    n_v = layout.n_dof if case.output.vehicles else 0
-    n_s = len(sections)
-
-    def grid(name: str, width: int) -> np.ndarray:
-        return raw[name].reshape(n_rec, width)
-
-    field_u = raw["field_displacement"].reshape(raw["n_fields"], system.n_dof)
-    ej = case.track.bending_stiffness
-    result = Result(
-        case=case,
-        time=raw["time"],
-        wheelset_offset=layout.offsets,
-        vehicle_of_wheelset=layout.vehicle_of_wheelset,
-        static_load=layout.static_loads,
-        contact_stiffness=k_contact,
-        contact_damping=d_contact,
-        contact_force=grid("contact_force", n_w),
-        wheelset_displacement=grid("wheel_displacement", n_w),
-        wheelset_velocity=grid("wheel_velocity", n_w),
-        wheelset_acceleration=grid("wheel_acceleration", n_w),
-        rail_displacement_under_wheel=grid("rail_displacement", n_w),
-        rail_velocity_under_wheel=grid("rail_velocity", n_w),
-        rail_acceleration_under_wheel=grid("rail_acceleration", n_w),
-        vehicle_dof_names=list(layout.dof_names) if case.output.vehicles else [],
-        vehicle_displacement=grid("vehicle_displacement", n_v),
-        vehicle_velocity=grid("vehicle_velocity", n_v),
-        vehicle_acceleration=grid("vehicle_acceleration", n_v),
-        sections=sections,
-        track_displacement=grid("section_displacement", n_s),
-        track_velocity=grid("section_velocity", n_s),
-        track_acceleration=grid("section_acceleration", n_s),
-        bending_moment=np.where(np.isfinite(grid("section_moment", n_s)), grid("section_moment", n_s), -ej * grid("section_curvature", n_s)),
-        node_positions=system.node_positions,
-        field_time=raw["field_time"],
-        track_displacement_field=nodal_displacements(system, field_u),
-        bending_moment_field=raw["field_moment"].reshape(raw["n_fields"], system.n_elements + 1),
-        track_state_displacement=field_u,
-        track_state_velocity=raw["field_velocity"].reshape(raw["n_fields"], system.n_dof),
-        min_contact_force=raw["min_contact_force"],
-        min_contact_force_time=raw["min_contact_force_time"],
-        events=ContactLossEvents(
-            wheelset=raw["event_wheel"] + 1,
-            start_time=raw["event_start_time"],
-            end_time=raw["event_end_time"],
-            start_position=raw["event_start_position"],
-            ended=raw["event_ended"],
-        ),
-        newton_iterations=int(raw["newton_iterations"]),
-        fallback_steps=int(raw["fallback_steps"]),
-        newton_max_iterations=int(raw["newton_max_iterations"]),
-        n_steps=n_steps,
-        n_dof=system.n_dof + layout.n_dof,
-        solver_seconds=solver_seconds,
-    )
-    return result
+    return Result.from_core(case, layout, raw, k_contact, d_contact, n_steps=n_steps, solver_seconds=solver_seconds)

@@ -1,7 +1,7 @@
 //! The O(n) kernels of the time loop, compiled twice: for AVX2+FMA (picked at run time when
 //! the CPU has them) and for the baseline instruction set.
 
-use crate::newmark::Newmark;
+use crate::integrator::AlphaSet;
 
 /// Banded matrices stored by diagonals: `diag[k][i] = A[i, i + k - p]` (zero outside).
 #[derive(Clone, Debug)]
@@ -74,40 +74,90 @@ pub fn matvec2_dia(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [
     dia_body(a, x, b, z, y, |p, q, r| p * q + r)
 }
 
-#[inline(always)]
-fn update_body(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
-    let n = u.len();
-    let (v, a, hacc, hvel) = (&mut v[..n], &mut a[..n], &mut hacc[..n], &mut hvel[..n]);
-    for i in 0..n {
-        let ui = u[i];
-        let ai = c.a0 * ui + hacc[i];
-        let vi = c.a1 * ui + hvel[i];
-        a[i] = ai;
-        v[i] = vi;
-        hacc[i] = -(c.a0 * ui + c.a2 * vi + c.a3 * ai);
-        hvel[i] = -(c.a1 * ui + c.a4 * vi + c.a5 * ai);
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn update_avx2(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
-    update_body(c, u, v, a, hacc, hvel)
-}
-
-/// With the new displacements `u` and the history terms of the step just solved in
-/// `hacc`, `hvel`: set the new accelerations and velocities, then overwrite `hacc`, `hvel`
-/// with the history terms of the next step.
-pub fn newmark_update(c: &Newmark, u: &[f64], v: &mut [f64], a: &mut [f64], hacc: &mut [f64], hvel: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            unsafe { update_avx2(c, u, v, a, hacc, hvel) };
-            return;
+/// `y += A x` for a banded matrix stored by diagonals.
+pub fn matvec_add_dia(a: &Diagonals, x: &[f64], y: &mut [f64]) {
+    assert!(x.len() >= a.n && y.len() >= a.n);
+    let (n, p) = (a.n, a.p);
+    dispatch!(mv_avx, {
+        for k in 0..2 * p + 1 {
+            let lo = p.saturating_sub(k);
+            let hi = if k > p { n - (k - p) } else { n };
+            if lo >= hi {
+                continue;
+            }
+            let da = &a.diag[k][lo..hi];
+            let xs = &x[lo + k - p..hi + k - p];
+            for ((yi, ai), xi) in y[lo..hi].iter_mut().zip(da).zip(xs) {
+                *yi += ai * xi;
+            }
         }
-    }
-    update_body(c, u, v, a, hacc, hvel)
+    })
+}
+
+/// Newmark history parts of every DOF: `h_a = -(a0 u + a2 v + a3 a)`, `h_v = -(a1 u + a4 v + a5 a)`.
+pub fn newmark_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64]) {
+    let n = u.len();
+    let (v, a, ha, hv) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n]);
+    dispatch!(nh_avx, {
+        for i in 0..n {
+            ha[i] = -(c.a0 * u[i] + c.a2 * v[i] + c.a3 * a[i]);
+            hv[i] = -(c.a1 * u[i] + c.a4 * v[i] + c.a5 * a[i]);
+        }
+    })
+}
+
+/// The α family's history terms of every DOF (see [`AlphaSet::history`]): `h_a`, `h_v` for
+/// the update and `h_M`, `h_C`, `h_K` for the right-hand side.
+#[allow(clippy::too_many_arguments)]
+pub fn alpha_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64], hm: &mut [f64], hc: &mut [f64], hk: &mut [f64]) {
+    let n = u.len();
+    let wf = c.force_weight();
+    let (cm1, cm2) = ((1.0 - c.alpha_m) / (1.0 - c.alpha_f), c.alpha_m / (1.0 - c.alpha_f));
+    let (v, a, ha, hv, hm, hc, hk) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n], &mut hm[..n], &mut hc[..n], &mut hk[..n]);
+    dispatch!(ah_avx, {
+        for i in 0..n {
+            let x = -(c.a0 * u[i] + c.a2 * v[i] + c.a3 * a[i]);
+            let y = -(c.a1 * u[i] + c.a4 * v[i] + c.a5 * a[i]);
+            ha[i] = x;
+            hv[i] = y;
+            hm[i] = cm1 * x + cm2 * a[i];
+            hc[i] = y + wf * v[i];
+            hk[i] = wf * u[i];
+        }
+    })
+}
+
+/// With the new displacements `u` and the step's Newmark history `h_a`, `h_v`: the new
+/// accelerations `a = a0 u + h_a` and velocities `v = a1 u + h_v`. Returns the largest
+/// `|u|` (infinite if any is not finite), for the divergence check.
+pub fn alpha_update(c: &AlphaSet, u: &[f64], ha: &[f64], hv: &[f64], v: &mut [f64], a: &mut [f64]) -> f64 {
+    let n = u.len();
+    let (ha, hv, v, a) = (&ha[..n], &hv[..n], &mut v[..n], &mut a[..n]);
+    let (worst, poison) = dispatch!(au_avx, {
+        // `x > m` is false for NaN, so NaN is tracked apart (`0 * x` is NaN for NaN and inf);
+        // four independent lanes so that the reductions vectorize
+        let (mut worst, mut poison) = ([0.0f64; 4], [0.0f64; 4]);
+        let body = n / 4 * 4;
+        for i in (0..body).step_by(4) {
+            for l in 0..4 {
+                let x = u[i + l];
+                a[i + l] = c.a0 * x + ha[i + l];
+                v[i + l] = c.a1 * x + hv[i + l];
+                let m = x.abs();
+                worst[l] = if m > worst[l] { m } else { worst[l] };
+                poison[l] += 0.0 * x;
+            }
+        }
+        for i in body..n {
+            let x = u[i];
+            a[i] = c.a0 * x + ha[i];
+            v[i] = c.a1 * x + hv[i];
+            worst[0] = if x.abs() > worst[0] { x.abs() } else { worst[0] };
+            poison[0] += 0.0 * x;
+        }
+        (worst.iter().fold(0.0f64, |s, &x| if x > s { x } else { s }), poison.iter().sum::<f64>())
+    });
+    if poison == 0.0 { worst } else { f64::INFINITY }
 }
 
 #[cfg(test)]
@@ -141,18 +191,49 @@ mod tests {
     }
 
     #[test]
-    fn update_matches_newmark_formulas() {
-        let nm = crate::newmark::Newmark::new(1e-3, 0.25, 0.5).unwrap();
+    fn history_and_update_match_the_newmark_formulas() {
+        let nm = AlphaSet::newmark(1e-3, 0.25, 0.5).unwrap();
         let (u0, v0, a0) = (0.1, -0.2, 3.0);
-        let (ha, hv) = nm.history(u0, v0, a0);
+        let (mut ha, mut hv) = ([0.0], [0.0]);
+        newmark_history(&nm, &[u0], &[v0], &[a0], &mut ha, &mut hv);
         let u1 = 0.1004;
-        let (mut v, mut a, mut hacc, mut hvel) = ([v0], [a0], [ha], [hv]);
-        newmark_update(&nm, &[u1], &mut v, &mut a, &mut hacc, &mut hvel);
+        let (mut v, mut a) = ([0.0], [0.0]);
+        let worst = alpha_update(&nm, &[u1], &ha, &hv, &mut v, &mut a);
+        assert_eq!(worst, u1);
         // Newmark: v1 = v0 + dt((1-g) a0 + g a1), u1 = u0 + dt v0 + dt^2((1/2-b) a0 + b a1)
         let dt = 1e-3;
         assert!((u1 - (u0 + dt * v0 + dt * dt * (0.25 * a0 + 0.25 * a[0]))).abs() < 1e-14);
         assert!((v[0] - (v0 + dt * 0.5 * (a0 + a[0]))).abs() < 1e-12);
-        let (ha2, hv2) = nm.history(u1, v[0], a[0]);
-        assert!((hacc[0] - ha2).abs() < 1e-6 && (hvel[0] - hv2).abs() < 1e-9);
+        assert_eq!(alpha_update(&nm, &[f64::NAN], &ha, &hv, &mut v, &mut a), f64::INFINITY);
+        // the alpha kernel agrees with the scalar formulas
+        let s = AlphaSet::generalized_alpha(1e-3, 0.7).unwrap();
+        let mut o = [[0.0]; 5];
+        let [o0, o1, o2, o3, o4] = &mut o;
+        alpha_history(&s, &[u0], &[v0], &[a0], o0, o1, o2, o3, o4);
+        let h = s.history(u0, v0, a0);
+        for (x, y) in o.iter().zip([h.acc, h.vel, h.mass, h.damping, h.stiffness]) {
+            assert!((x[0] - y).abs() <= 1e-12 * y.abs().max(1.0));
+        }
+    }
+
+    #[test]
+    fn matvec_add_matches_band_product() {
+        let n = 9;
+        let mut a = SymBand::zeros(n, 3);
+        for i in 0..n {
+            for k in 0..=3 {
+                if i + k >= 3 {
+                    a.data[i * 4 + k] = 1.0 + (i + 2 * k) as f64;
+                }
+            }
+        }
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut y1 = vec![1.0; n];
+        let mut y2 = vec![0.0; n];
+        matvec_add_dia(&Diagonals::from_sym(&a), &x, &mut y1);
+        a.matvec(&x, &mut y2);
+        for i in 0..n {
+            assert!((y1[i] - 1.0 - y2[i]).abs() < 1e-12);
+        }
     }
 }

@@ -1,21 +1,79 @@
 //! railvib-core: the time-stepping core of railvib, free of any Python.
 //!
-//! The public entry point is [`stepper::simulate`]: constant track and vehicle matrices in,
-//! recorded histories out.
+//! A run is made of parts, each in its own module:
+//!
+//! * a validated [`Problem`] ([`problem`]): the track model, vehicles, wheels with their
+//!   contact laws, the train's motion, the excitation slot and the output plan;
+//! * the [`TrackModel`] seam ([`track`]), implemented by the Euler–Bernoulli beam on a
+//!   Winkler foundation ([`winkler`]);
+//! * the integrators ([`integrator`]): one coefficient set for Newmark / HHT-α /
+//!   generalized-α, and Zhai's explicit scheme;
+//! * the [`Stepper`] seam ([`stepper`]): `new(&problem, &integrator)`, `step(&mut state)` over a
+//!   [`State`] the caller owns; [`implicit`] and [`zhai`] implement it, with the contact solve in
+//!   [`contact_solve`] and the inverse-column cache in [`columns`];
+//! * the recorder ([`recorder`]) driven by the output plan, and the [`driver`] that runs them.
 
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// numeric kernels read best with explicit index loops over several arrays at once
+#![allow(clippy::needless_range_loop)]
 
+/// Run `$body` with AVX2+FMA code generation when the CPU has them, else the baseline.
+macro_rules! dispatch {
+    ($avx:ident, $body:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let fast = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        #[cfg(not(target_arch = "x86_64"))]
+        let fast = false;
+        if fast {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn $avx<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            unsafe fn $avx<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+            unsafe { $avx(|| $body) }
+        } else {
+            $body
+        }
+    }};
+}
+
+// numerics
 pub mod banded;
-pub mod contact;
 pub mod dense;
 pub mod kernels;
-pub mod newmark;
+// the parts of a run
+pub mod columns;
+pub mod contact;
+pub mod contact_solve;
+pub mod driver;
+pub mod implicit;
+pub mod integrator;
+pub mod problem;
+pub mod recorder;
 pub mod shape;
+pub mod state;
 pub mod stepper;
+pub mod track;
+pub mod vehicles;
+pub mod winkler;
+pub mod zhai;
 
 pub use contact::ContactLaw;
-pub use stepper::{simulate, Histories, InitialState, LossEvent, Settings, Track, Vehicles, Wheel};
+pub use driver::{simulate, Hooks};
+pub use integrator::{AlphaSet, Integrator, Zhai};
+pub use problem::{Excitation, OutputPlan, Problem, SolverSettings, TrainMotion, Wheel};
+pub use recorder::{LossEvent, NamedArray, Output, RunStats};
+pub use state::{Dofs, InitialState, State};
+pub use stepper::{stepper_for, StepReport, Stepper};
+pub use track::{PointLoad, RailPoint, TrackModel, TrackMotion};
+pub use vehicles::Vehicles;
+pub use winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
 
 /// Everything that can go wrong in the core.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +88,8 @@ pub enum CoreError {
     Diverged { step: usize, time: f64, reason: String },
     /// The Newton iteration on the contact forces did not converge (`wheel` is 0-based).
     NewtonFailed { step: usize, time: f64, wheel: usize, residual: f64 },
+    /// The run was stopped from outside (an interrupt).
+    Interrupted { step: usize, time: f64 },
 }
 
 impl CoreError {
@@ -53,6 +113,7 @@ impl std::fmt::Display for CoreError {
                 f,
                 "the contact Newton iteration did not converge at step {step} (t = {time:.6} s), wheelset {}, residual {residual:e} N", wheel + 1
             ),
+            CoreError::Interrupted { step, time } => write!(f, "the run was interrupted at step {step} (t = {time:.6} s)"),
         }
     }
 }

@@ -1,38 +1,51 @@
-//! Thin PyO3 shim over `railvib-core`: plain NumPy arrays in, a dict of NumPy arrays out,
-//! one crossing per simulation, the GIL released for the whole time loop.
+//! Thin PyO3 shim over `railvib-core`. A run crosses the boundary once: the problem as a few
+//! named structures (track, vehicles, wheels, integrator, output plan, solver, motion), each
+//! a dict of plain values and arrays, and the outputs back as a dict of named NumPy arrays.
+//! The GIL is released for the whole time loop.
 
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use railvib_core::banded::SymBand;
-use railvib_core::{ContactLaw, CoreError, InitialState, Settings, Track, Vehicles, Wheel};
-use std::sync::atomic::{AtomicU64, Ordering};
+use railvib_core::track::TrackModel;
+use railvib_core::{
+    AlphaSet, Boundary, ContactLaw, CoreError, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, Problem, SolverSettings, TrainMotion, Vehicles, Wheel,
+    WinklerBeam, WinklerSpec, Zhai,
+};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 create_exception!(_core, CoreFailure, PyRuntimeError, "Base class of errors raised by the railvib core.");
-create_exception!(_core, InputError, CoreFailure, "An array passed to the core is malformed.");
+create_exception!(_core, InputError, CoreFailure, "A value passed to the core is malformed.");
 create_exception!(_core, MatrixError, CoreFailure, "A system matrix is singular or not positive definite.");
 create_exception!(_core, DivergedError, CoreFailure, "The simulation diverged.");
 create_exception!(_core, NewtonError, CoreFailure, "The contact Newton iteration failed to converge.");
+create_exception!(_core, InterruptedError, CoreFailure, "The run was stopped by its cancel flag.");
 
-/// A step counter that the core updates while it runs; read it from another thread.
+/// A step counter that the core updates while it runs, and a flag that stops the run; read
+/// and set them from another thread.
 #[pyclass(frozen)]
 struct Progress {
     steps: Arc<AtomicU64>,
+    cancel: Arc<AtomicBool>,
 }
 
 #[pymethods]
 impl Progress {
     #[new]
     fn new() -> Self {
-        Progress { steps: Arc::new(AtomicU64::new(0)) }
+        Progress { steps: Arc::new(AtomicU64::new(0)), cancel: Arc::new(AtomicBool::new(false)) }
     }
 
     /// Time steps completed so far.
     fn steps(&self) -> u64 {
         self.steps.load(Ordering::Relaxed)
+    }
+
+    /// Ask the run to stop (within about a thousand steps).
+    fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
     }
 }
 
@@ -43,21 +56,58 @@ fn to_py(e: CoreError) -> PyErr {
         CoreError::NotPositiveDefinite { .. } | CoreError::Singular { .. } => MatrixError::new_err(msg),
         CoreError::Diverged { .. } => DivergedError::new_err(msg),
         CoreError::NewtonFailed { .. } => NewtonError::new_err(msg),
+        CoreError::Interrupted { .. } => InterruptedError::new_err(msg),
     }
 }
 
-fn vec_of(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
-    a.as_slice().map(|s| s.to_vec()).map_err(|_| InputError::new_err(format!("{name}: array must be C-contiguous")))
+/// A required entry of a named structure.
+fn field<'py, T: for<'a> FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, part: &str, key: &str) -> PyResult<T> {
+    match d.get_item(key)? {
+        Some(v) => v.extract::<T>().map_err(|e| {
+            let e: PyErr = e.into();
+            InputError::new_err(format!("{part}.{key}: {e}"))
+        }),
+        None => Err(InputError::new_err(format!("{part}: missing entry '{key}'"))),
+    }
 }
 
-fn ivec_of(name: &str, a: &PyReadonlyArray1<'_, i64>) -> PyResult<Vec<i64>> {
-    a.as_slice().map(|s| s.to_vec()).map_err(|_| InputError::new_err(format!("{name}: array must be C-contiguous")))
+fn vector<'py>(d: &Bound<'py, PyDict>, part: &str, key: &str) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = field(d, part, key)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(InputError::new_err(format!("{part}.{key}: entry {i} is not finite")));
+    }
+    Ok(v)
 }
 
-fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<ContactLaw> {
+fn winkler_spec(d: &Bound<'_, PyDict>) -> PyResult<WinklerSpec> {
+    let model: String = field(d, "track", "model")?;
+    if model != "winkler" {
+        return Err(InputError::new_err(format!("track.model: unknown track model '{model}' (allowed: 'winkler')")));
+    }
+    let boundary = match field::<String>(d, "track", "boundary")?.as_str() {
+        "clamped" => Boundary::Clamped,
+        "pinned" => Boundary::Pinned,
+        other => return Err(InputError::new_err(format!("track.boundary: '{other}' (allowed: 'clamped', 'pinned')"))),
+    };
+    let segments: Vec<[f64; 4]> = field(d, "track", "foundation")?;
+    Ok(WinklerSpec {
+        length: field(d, "track", "length")?,
+        n_elements: field(d, "track", "n_elements")?,
+        bending_stiffness: field(d, "track", "bending_stiffness")?,
+        mass_per_length: field(d, "track", "mass_per_length")?,
+        retardation_time: field(d, "track", "retardation_time")?,
+        foundation: segments.iter().map(|s| FoundationSegment { start: s[0], end: s[1], stiffness: s[2], damping: s[3] }).collect(),
+        boundary,
+    })
+}
+
+/// A core contact law from its registry name and parameters (per wheelset).
+fn law_of(name: &str, p: &[f64], static_load: f64) -> PyResult<ContactLaw> {
     let need = |n: usize| -> PyResult<()> {
-        if params.len() < n {
-            Err(InputError::new_err(format!("wheel {j}: law '{name}' needs {n} parameters, got {}", params.len())))
+        if p.len() < n {
+            Err(InputError::new_err(format!("law '{name}' needs {n} parameters, got {}", p.len())))
+        } else if let Some(i) = p.iter().position(|x| !x.is_finite()) {
+            Err(InputError::new_err(format!("law '{name}': parameter {i} is not finite")))
         } else {
             Ok(())
         }
@@ -65,200 +115,221 @@ fn law_of(name: &str, params: &[f64], static_load: f64, j: usize) -> PyResult<Co
     match name {
         "linear" => {
             need(3)?;
-            Ok(ContactLaw::Linear { stiffness: params[0], damping: params[1], static_load, one_sided: params[2] != 0.0 })
+            Ok(ContactLaw::Linear { stiffness: p[0], damping: p[1], static_load, one_sided: p[2] != 0.0 })
         }
         "power" => {
             need(6)?;
-            Ok(ContactLaw::Power {
-                stiffness: params[0],
-                exponent: params[1],
-                damping: params[2],
-                damping_exponent: params[3],
-                static_compression: params[4],
-                static_load,
-                one_sided: params[5] != 0.0,
-            })
+            Ok(ContactLaw::Power { stiffness: p[0], exponent: p[1], damping: p[2], damping_exponent: p[3], static_compression: p[4], static_load, one_sided: p[5] != 0.0 })
         }
-        other => Err(InputError::new_err(format!("wheel {j}: unknown core contact law '{other}' (allowed: 'linear', 'power')"))),
+        other => Err(InputError::new_err(format!("unknown core contact law '{other}' (allowed: 'linear', 'power')"))),
     }
 }
 
-/// Run one coupled simulation. See `railvib.simulate` for the meaning of every argument.
+fn integrator_of(d: &Bound<'_, PyDict>, dt: f64) -> PyResult<Integrator> {
+    let kind: String = field(d, "integrator", "kind")?;
+    let f = |k: &str| field::<f64>(d, "integrator", k);
+    Ok(match kind.as_str() {
+        "newmark" => Integrator::Implicit(AlphaSet::newmark(dt, f("beta")?, f("gamma")?).map_err(to_py)?),
+        "hht-alpha" => Integrator::Implicit(AlphaSet::hht(dt, f("alpha")?).map_err(to_py)?),
+        "generalized-alpha" => Integrator::Implicit(AlphaSet::generalized_alpha(dt, f("spectral_radius")?).map_err(to_py)?),
+        "zhai" => Integrator::Zhai(Zhai::new(dt, f("psi")?, f("phi")?).map_err(to_py)?),
+        other => return Err(InputError::new_err(format!("integrator.kind: '{other}' (allowed: 'newmark', 'hht-alpha', 'generalized-alpha', 'zhai')"))),
+    })
+}
+
+/// Run one coupled simulation. See `railvib.simulate` for the meaning of every entry.
 #[pyfunction]
-#[pyo3(signature = (*, track_mass, track_damping, track_stiffness, half_bandwidth, element_length,
-    element_dofs, vehicle_block_sizes, vehicle_mass, vehicle_damping, vehicle_stiffness,
-    wheel_offset, wheel_dof, wheel_static_load, wheel_law, wheel_law_params,
-    dt, beta, gamma, n_steps, speed, lead_start, every, sections, field_every, record_vehicles,
-    newton_tol, newton_max_iter, divergence_limit,
-    init_track_u, init_track_v, init_vehicle_u, init_vehicle_v, element_matrices=None, progress=None))]
+#[pyo3(signature = (*, track, vehicles, wheels, integrator, output, solver, motion, n_steps, initial, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
-    track_mass: PyReadonlyArray1<'py, f64>,
-    track_damping: PyReadonlyArray1<'py, f64>,
-    track_stiffness: PyReadonlyArray1<'py, f64>,
-    half_bandwidth: usize,
-    element_length: f64,
-    element_dofs: PyReadonlyArray1<'py, i64>,
-    vehicle_block_sizes: PyReadonlyArray1<'py, i64>,
-    vehicle_mass: PyReadonlyArray1<'py, f64>,
-    vehicle_damping: PyReadonlyArray1<'py, f64>,
-    vehicle_stiffness: PyReadonlyArray1<'py, f64>,
-    wheel_offset: PyReadonlyArray1<'py, f64>,
-    wheel_dof: PyReadonlyArray1<'py, i64>,
-    wheel_static_load: PyReadonlyArray1<'py, f64>,
-    wheel_law: Vec<String>,
-    wheel_law_params: PyReadonlyArray2<'py, f64>,
-    dt: f64,
-    beta: f64,
-    gamma: f64,
+    track: Bound<'py, PyDict>,
+    vehicles: Bound<'py, PyDict>,
+    wheels: Bound<'py, PyDict>,
+    integrator: Bound<'py, PyDict>,
+    output: Bound<'py, PyDict>,
+    solver: Bound<'py, PyDict>,
+    motion: Bound<'py, PyDict>,
     n_steps: usize,
-    speed: f64,
-    lead_start: f64,
-    every: usize,
-    sections: PyReadonlyArray1<'py, f64>,
-    field_every: usize,
-    record_vehicles: bool,
-    newton_tol: f64,
-    newton_max_iter: usize,
-    divergence_limit: f64,
-    init_track_u: PyReadonlyArray1<'py, f64>,
-    init_track_v: PyReadonlyArray1<'py, f64>,
-    init_vehicle_u: PyReadonlyArray1<'py, f64>,
-    init_vehicle_v: PyReadonlyArray1<'py, f64>,
-    element_matrices: Option<PyReadonlyArray1<'py, f64>>,
+    initial: Bound<'py, PyDict>,
     progress: Option<PyRef<'py, Progress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = half_bandwidth;
-    let mass = vec_of("track_mass", &track_mass)?;
-    if mass.len() % (p + 1) != 0 {
-        return Err(InputError::new_err("track_mass: length is not a multiple of half_bandwidth + 1"));
-    }
-    let n_t = mass.len() / (p + 1);
-    let element_dofs = ivec_of("element_dofs", &element_dofs)?;
-    if element_dofs.len() % 4 != 0 {
-        return Err(InputError::new_err("element_dofs: length is not a multiple of 4"));
-    }
-    let track = Track {
-        mass: SymBand::new(n_t, p, mass, "track_mass").map_err(to_py)?,
-        damping: SymBand::new(n_t, p, vec_of("track_damping", &track_damping)?, "track_damping").map_err(to_py)?,
-        stiffness: SymBand::new(n_t, p, vec_of("track_stiffness", &track_stiffness)?, "track_stiffness").map_err(to_py)?,
-        element_length,
-        n_elements: element_dofs.len() / 4,
-        element_dofs,
-        element_matrices: match &element_matrices {
-            Some(a) => vec_of("element_matrices", a)?,
-            None => Vec::new(),
-        },
-    };
-    let sizes = ivec_of("vehicle_block_sizes", &vehicle_block_sizes)?;
-    if sizes.iter().any(|&s| s <= 0) {
-        return Err(InputError::new_err("vehicle_block_sizes: every block size must be positive"));
-    }
-    let vehicles = Vehicles {
-        block_sizes: sizes.iter().map(|&s| s as usize).collect(),
-        mass: vec_of("vehicle_mass", &vehicle_mass)?,
-        damping: vec_of("vehicle_damping", &vehicle_damping)?,
-        stiffness: vec_of("vehicle_stiffness", &vehicle_stiffness)?,
-    };
-    let offsets = vec_of("wheel_offset", &wheel_offset)?;
-    let dofs = ivec_of("wheel_dof", &wheel_dof)?;
-    let loads = vec_of("wheel_static_load", &wheel_static_load)?;
-    let params = wheel_law_params.as_array();
+    let beam = WinklerBeam::assemble(winkler_spec(&track)?).map_err(to_py)?;
+    let sizes: Vec<usize> = field(&vehicles, "vehicles", "block_sizes")?;
+    let veh = Vehicles { block_sizes: sizes, mass: vector(&vehicles, "vehicles", "mass")?, damping: vector(&vehicles, "vehicles", "damping")?, stiffness: vector(&vehicles, "vehicles", "stiffness")? };
+    let offsets = vector(&wheels, "wheels", "offset")?;
+    let dofs: Vec<i64> = field(&wheels, "wheels", "dof")?;
+    let loads = vector(&wheels, "wheels", "static_load")?;
+    let laws: Vec<String> = field(&wheels, "wheels", "law")?;
+    let params: Vec<Vec<f64>> = field(&wheels, "wheels", "law_params")?;
     let n_w = offsets.len();
-    if dofs.len() != n_w || loads.len() != n_w || wheel_law.len() != n_w || params.nrows() != n_w {
-        return Err(InputError::new_err("wheel arrays must all have one entry per wheel"));
+    if dofs.len() != n_w || loads.len() != n_w || laws.len() != n_w || params.len() != n_w {
+        return Err(InputError::new_err("wheels: every entry must have one value per wheelset"));
     }
-    let mut wheels = Vec::with_capacity(n_w);
+    let mut ws = Vec::with_capacity(n_w);
     for j in 0..n_w {
-        let row: Vec<f64> = params.row(j).to_vec();
-        if row.iter().any(|x| !x.is_finite()) {
-            return Err(InputError::new_err(format!("wheel_law_params: wheel {j} has a non-finite parameter")));
-        }
-        wheels.push(Wheel {
-            offset: offsets[j],
-            dof: if dofs[j] < 0 { None } else { Some(dofs[j] as usize) },
-            static_load: loads[j],
-            law: law_of(&wheel_law[j], &row, loads[j], j)?,
-        });
+        let law = law_of(&laws[j], &params[j], loads[j]).map_err(|e| InputError::new_err(format!("wheels[{j}]: {e}")))?;
+        ws.push(Wheel { offset: offsets[j], dof: (dofs[j] >= 0).then_some(dofs[j] as usize), static_load: loads[j], law });
     }
-    let settings = Settings {
-        dt,
-        beta,
-        gamma,
-        n_steps,
-        speed,
-        lead_start,
-        every,
-        sections: vec_of("sections", &sections)?,
-        field_every,
-        record_vehicles,
-        newton_tol,
-        newton_max_iter,
-        divergence_limit,
-        progress: progress.map(|p| p.steps.clone()),
+    let plan = OutputPlan {
+        every: field(&output, "output", "every")?,
+        sections: vector(&output, "output", "sections")?,
+        field_every: field(&output, "output", "field_every")?,
+        record_vehicles: field(&output, "output", "vehicles")?,
+        envelopes: field(&output, "output", "envelopes")?,
     };
+    let settings = SolverSettings {
+        newton_tol: field(&solver, "solver", "newton_tolerance")?,
+        newton_max_iter: field(&solver, "solver", "newton_max_iterations")?,
+        divergence_limit: field(&solver, "solver", "divergence_limit")?,
+    };
+    let dt: f64 = field(&solver, "solver", "time_step")?;
+    let scheme = integrator_of(&integrator, dt)?;
+    let train = TrainMotion { speed: field(&motion, "motion", "speed")?, lead_start: field(&motion, "motion", "start_position")? };
+    let problem = Problem::new(Box::new(beam), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
     let init = InitialState {
-        track_u: vec_of("init_track_u", &init_track_u)?,
-        track_v: vec_of("init_track_v", &init_track_v)?,
-        vehicle_u: vec_of("init_vehicle_u", &init_vehicle_u)?,
-        vehicle_v: vec_of("init_vehicle_v", &init_vehicle_v)?,
+        track_u: vector(&initial, "initial", "track_displacement")?,
+        track_v: vector(&initial, "initial", "track_velocity")?,
+        vehicle_u: vector(&initial, "initial", "vehicle_displacement")?,
+        vehicle_v: vector(&initial, "initial", "vehicle_velocity")?,
     };
-
-    let h = py
-        .detach(|| railvib_core::simulate(&track, &vehicles, &wheels, &settings, &init))
+    let (steps, cancel) = match &progress {
+        Some(p) => (Some(p.steps.clone()), Some(p.cancel.clone())),
+        None => (None, None),
+    };
+    let out = py
+        .detach(|| railvib_core::simulate(&problem, &scheme, &init, Hooks { progress: steps.as_deref(), cancel: cancel.as_deref() }))
         .map_err(to_py)?;
 
-    let out = PyDict::new(py);
-    out.set_item("n_records", h.n_records)?;
-    out.set_item("n_fields", h.n_fields)?;
-    out.set_item("newton_iterations", h.newton_iterations)?;
-    out.set_item("newton_max_iterations", h.newton_max_iterations)?;
-    out.set_item("fallback_steps", h.fallback_steps)?;
-    let ev = &h.events;
-    out.set_item("event_wheel", PyArray1::from_vec(py, ev.iter().map(|e| e.wheel as i64).collect::<Vec<i64>>()))?;
-    out.set_item("event_start_time", PyArray1::from_vec(py, ev.iter().map(|e| e.start_time).collect::<Vec<f64>>()))?;
-    out.set_item("event_end_time", PyArray1::from_vec(py, ev.iter().map(|e| e.end_time).collect::<Vec<f64>>()))?;
-    out.set_item("event_start_position", PyArray1::from_vec(py, ev.iter().map(|e| e.start_position).collect::<Vec<f64>>()))?;
-    out.set_item("event_ended", PyArray1::from_vec(py, ev.iter().map(|e| e.ended).collect::<Vec<bool>>()))?;
-    for (name, v) in [
-        ("time", h.time),
-        ("contact_force", h.contact_force),
-        ("wheel_displacement", h.wheel_displacement),
-        ("wheel_velocity", h.wheel_velocity),
-        ("wheel_acceleration", h.wheel_acceleration),
-        ("rail_displacement", h.rail_displacement),
-        ("rail_velocity", h.rail_velocity),
-        ("rail_acceleration", h.rail_acceleration),
-        ("vehicle_displacement", h.vehicle_displacement),
-        ("vehicle_velocity", h.vehicle_velocity),
-        ("vehicle_acceleration", h.vehicle_acceleration),
-        ("section_displacement", h.section_displacement),
-        ("section_velocity", h.section_velocity),
-        ("section_acceleration", h.section_acceleration),
-        ("section_curvature", h.section_curvature),
-        ("section_moment", h.section_moment),
-        ("field_moment", h.field_moment),
-        ("field_time", h.field_time),
-        ("field_displacement", h.field_displacement),
-        ("field_velocity", h.field_velocity),
-        ("min_contact_force", h.min_contact_force),
-        ("min_contact_force_time", h.min_contact_force_time),
-    ] {
-        out.set_item(name, PyArray1::from_vec(py, v))?;
+    let d = PyDict::new(py);
+    for a in out.arrays {
+        d.set_item(a.name, PyArray1::from_vec(py, a.data).reshape(a.shape)?)?;
     }
-    Ok(out)
+    let ev = &out.events;
+    d.set_item("event_wheel", PyArray1::from_vec(py, ev.iter().map(|e| e.wheel as i64).collect::<Vec<i64>>()))?;
+    d.set_item("event_start_time", PyArray1::from_vec(py, ev.iter().map(|e| e.start_time).collect::<Vec<f64>>()))?;
+    d.set_item("event_end_time", PyArray1::from_vec(py, ev.iter().map(|e| e.end_time).collect::<Vec<f64>>()))?;
+    d.set_item("event_start_position", PyArray1::from_vec(py, ev.iter().map(|e| e.start_position).collect::<Vec<f64>>()))?;
+    d.set_item("event_ended", PyArray1::from_vec(py, ev.iter().map(|e| e.ended).collect::<Vec<bool>>()))?;
+    d.set_item("newton_iterations", out.stats.newton_iterations)?;
+    d.set_item("newton_max_iterations", out.stats.newton_max_iterations)?;
+    d.set_item("fallback_steps", out.stats.fallback_steps)?;
+    Ok(d)
+}
+
+/// The assembled Winkler track of the core, for tests, modal analysis and plots: the one
+/// copy of the beam's elements, shapes and `locate`.
+#[pyclass(frozen)]
+struct WinklerTrack {
+    beam: WinklerBeam,
+}
+
+fn band_array<'py>(py: Python<'py>, b: &railvib_core::banded::SymBand) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, b.data.clone()).reshape([b.n, b.p + 1])?.into_any())
+}
+
+#[pymethods]
+impl WinklerTrack {
+    #[new]
+    fn new(track: Bound<'_, PyDict>) -> PyResult<Self> {
+        Ok(WinklerTrack { beam: WinklerBeam::assemble(winkler_spec(&track)?).map_err(to_py)? })
+    }
+
+    #[getter]
+    fn n_dof(&self) -> usize {
+        self.beam.n_dof()
+    }
+
+    #[getter]
+    fn n_elements(&self) -> usize {
+        self.beam.n_elements()
+    }
+
+    #[getter]
+    fn element_length(&self) -> f64 {
+        self.beam.element_length
+    }
+
+    /// A matrix ('mass', 'damping', 'stiffness') in lower-band storage, shape (n_dof, 4):
+    /// row i holds A[i, i-3..=i].
+    fn band<'py>(&self, py: Python<'py>, which: &str) -> PyResult<Bound<'py, PyAny>> {
+        match which {
+            "mass" => band_array(py, &self.beam.mass),
+            "damping" => band_array(py, &self.beam.damping),
+            "stiffness" => band_array(py, &self.beam.stiffness),
+            other => Err(InputError::new_err(format!("matrix '{other}' (allowed: 'mass', 'damping', 'stiffness')"))),
+        }
+    }
+
+    /// `[w, w']` free-DOF index of every node, -1 where constrained; shape (n_nodes, 2).
+    fn node_dofs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let flat: Vec<i64> = self.beam.node_dofs.iter().flat_map(|d| d.iter().copied()).collect();
+        Ok(PyArray1::from_vec(py, flat).reshape([self.beam.node_dofs.len(), 2])?.into_any())
+    }
+
+    /// Stiffness, damping and mass matrices of element `e`, shape (3, 4, 4).
+    fn element_matrices<'py>(&self, py: Python<'py>, e: usize) -> PyResult<Bound<'py, PyAny>> {
+        if e >= self.beam.n_elements() {
+            return Err(InputError::new_err(format!("element {e} (the track has {})", self.beam.n_elements())));
+        }
+        let m = self.beam.element_matrices(e);
+        let flat: Vec<f64> = m.iter().flat_map(|x| x.iter().copied()).collect();
+        Ok(PyArray1::from_vec(py, flat).reshape([3, 4, 4])?.into_any())
+    }
+
+    /// Where a point load at `x` acts: `(dofs, N, N', N'')` over the free DOFs (empty off the track).
+    #[allow(clippy::type_complexity)]
+    fn rail_point(&self, x: f64) -> (Vec<usize>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let p = self.beam.rail_point(x);
+        let l = p.len;
+        (p.dofs[..l].to_vec(), p.n[..l].to_vec(), p.dn[..l].to_vec(), p.ddn[..l].to_vec())
+    }
+}
+
+/// Evaluate a core contact law (per wheelset) at arrays of compression increments `g` and
+/// rates `gdot`: returns `(R - Q, dR/dg, dR/dgdot)`.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn contact_law<'py>(
+    py: Python<'py>,
+    name: &str,
+    params: Vec<f64>,
+    static_load: f64,
+    g: PyReadonlyArray1<'py, f64>,
+    gdot: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let law = law_of(name, &params, static_load)?;
+    let (g, gd) = (g.as_array(), gdot.as_array());
+    if g.len() != gd.len() {
+        return Err(InputError::new_err("g and gdot must have the same length"));
+    }
+    let evals: Vec<_> = g.iter().zip(gd.iter()).map(|(&a, &b)| law.eval(a, b)).collect();
+    Ok((
+        PyArray1::from_vec(py, evals.iter().map(|e| e.force).collect()),
+        PyArray1::from_vec(py, evals.iter().map(|e| e.d_force_d_compression).collect()),
+        PyArray1::from_vec(py, evals.iter().map(|e| e.d_force_d_rate).collect()),
+    ))
+}
+
+/// The largest stable `ω dt` of Zhai's scheme with parameters `psi`, `phi`.
+#[pyfunction]
+fn zhai_critical_omega_dt(psi: f64, phi: f64) -> PyResult<f64> {
+    Ok(Zhai::new(1.0, psi, phi).map_err(to_py)?.critical_omega_dt())
 }
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(contact_law, m)?)?;
+    m.add_function(wrap_pyfunction!(zhai_critical_omega_dt, m)?)?;
     m.add_class::<Progress>()?;
+    m.add_class::<WinklerTrack>()?;
     let py = m.py();
     m.add("CoreFailure", py.get_type::<CoreFailure>())?;
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("MatrixError", py.get_type::<MatrixError>())?;
     m.add("DivergedError", py.get_type::<DivergedError>())?;
     m.add("NewtonError", py.get_type::<NewtonError>())?;
+    m.add("InterruptedError", py.get_type::<InterruptedError>())?;
     Ok(())
 }

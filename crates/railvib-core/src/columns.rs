@@ -1,0 +1,93 @@
+//! Lazily computed columns of the inverse effective track matrix, one per DOF a wheel acts
+//! on, truncated to their support: the rail response to a unit force on that DOF.
+
+use crate::banded::BandCholesky;
+use crate::track::{RailPoint, TrackModel};
+
+/// Entries below this fraction of a column's largest are dropped (they would change the
+/// results below round-off).
+const COLUMN_TOLERANCE: f64 = 1e-18;
+
+/// One column of `A^{-1}` over `[lo, lo + data.len())`.
+pub struct Column {
+    pub lo: usize,
+    pub data: Vec<f64>,
+    /// Position of the column's own DOF [m].
+    pub position: f64,
+}
+
+pub struct ColumnCache {
+    cols: Vec<Option<Column>>,
+    work: Vec<f64>,
+    /// Largest distance from a cached column's DOF to the ends of its support [m].
+    pub radius: f64,
+}
+
+impl ColumnCache {
+    pub fn new(n_dof: usize) -> Self {
+        ColumnCache { cols: (0..n_dof).map(|_| None).collect(), work: vec![0.0; n_dof], radius: 0.0 }
+    }
+
+    /// Compute and keep the column of `dof` the first time it is needed (the only allocation
+    /// of the time loop: once per DOF and run).
+    pub fn ensure(&mut self, dof: usize, chol: &BandCholesky, track: &dyn TrackModel) {
+        if self.cols[dof].is_some() {
+            return;
+        }
+        let w = &mut self.work;
+        w.iter_mut().for_each(|x| *x = 0.0);
+        w[dof] = 1.0;
+        chol.solve_in_place(w);
+        let peak = w.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let cut = COLUMN_TOLERANCE * peak;
+        let lo = w.iter().position(|x| x.abs() > cut).unwrap_or(dof);
+        let hi = w.iter().rposition(|x| x.abs() > cut).unwrap_or(dof) + 1;
+        let position = track.dof_position(dof);
+        self.radius = self.radius.max(position - track.dof_position(lo)).max(track.dof_position(hi - 1) - position);
+        self.cols[dof] = Some(Column { lo, data: w[lo..hi].to_vec(), position });
+    }
+
+    /// Ensure every column of a rail point.
+    pub fn ensure_point(&mut self, p: &RailPoint, chol: &BandCholesky, track: &dyn TrackModel) {
+        for k in 0..p.len {
+            self.ensure(p.dofs[k], chol, track);
+        }
+    }
+
+    #[inline]
+    pub fn get(&self, dof: usize) -> &Column {
+        self.cols[dof].as_ref().expect("columns are computed before use")
+    }
+
+    /// `z = A^{-1} N^T` of a rail point over its support: writes `z` into `out` (which must
+    /// hold the support) and returns `(lo, len)`; `(0, 0)` off the track.
+    pub fn point_response(&self, p: &RailPoint, out: &mut [f64]) -> (usize, usize) {
+        if !p.on_track() {
+            return (0, 0);
+        }
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for k in 0..p.len {
+            let c = self.get(p.dofs[k]);
+            lo = lo.min(c.lo);
+            hi = hi.max(c.lo + c.data.len());
+        }
+        let z = &mut out[..hi - lo];
+        z.iter_mut().for_each(|x| *x = 0.0);
+        for k in 0..p.len {
+            let c = self.get(p.dofs[k]);
+            let nk = p.n[k];
+            if nk == 0.0 {
+                continue;
+            }
+            for (zz, v) in z[c.lo - lo..c.lo - lo + c.data.len()].iter_mut().zip(&c.data) {
+                *zz += nk * v;
+            }
+        }
+        (lo, hi - lo)
+    }
+
+    /// Largest distance from the point to one of its DOFs [m].
+    pub fn point_reach(&self, p: &RailPoint) -> f64 {
+        (0..p.len).map(|k| (self.get(p.dofs[k]).position - p.x).abs()).fold(0.0, f64::max)
+    }
+}

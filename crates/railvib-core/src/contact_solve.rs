@@ -1,0 +1,184 @@
+//! The contact-force system of one implicit step and its solvers.
+//!
+//! With the track and vehicle responses affine in the unknown dynamic contact forces `f`,
+//! the contact compressions are `g = g0 + G f` and their rates `gdot = gd0 + H f`; the laws
+//! close the system `f = F(g, gdot)`. Newton's method solves it (one exact step for two-sided
+//! linear laws), with a backtracking line search and a bracketing Gauss–Seidel fallback for
+//! lift-off and landing steps. Rows are banded in front-to-back wheel order.
+
+use crate::contact::ContactLaw;
+use crate::problem::Wheel;
+
+/// The contact-force system of one step: `g = g0 + G f`, `gdot = gd0 + H f` over the coupled
+/// wheels (rows banded in `j_lo..=j_hi`), closed by each wheel's contact law `f = F(g, gdot)`.
+pub struct ContactSystem<'a> {
+    pub m: usize,
+    pub j_lo: &'a [usize],
+    pub j_hi: &'a [usize],
+    pub gm: &'a [f64],
+    pub hm: &'a [f64],
+    pub g0: &'a [f64],
+    pub gd0: &'a [f64],
+    pub coupled: &'a [usize],
+    pub wheels: &'a [Wheel],
+}
+
+impl ContactSystem<'_> {
+    /// Compression increment and rate of wheel `i` for the forces `f`, leaving out wheel
+    /// `skip`'s own contribution when given.
+    #[inline]
+    fn kinematics(&self, i: usize, f: &[f64], skip: Option<usize>) -> (f64, f64) {
+        let m = self.m;
+        let (mut g, mut gd) = (self.g0[i], self.gd0[i]);
+        for jj in self.j_lo[i]..=self.j_hi[i] {
+            if Some(jj) != skip {
+                g += self.gm[i * m + jj] * f[jj];
+                gd += self.hm[i * m + jj] * f[jj];
+            }
+        }
+        (g, gd)
+    }
+
+    #[inline]
+    fn law(&self, i: usize) -> ContactLaw {
+        self.wheels[self.coupled[i]].law
+    }
+
+    /// Newton residual `-(f - F)` and Jacobian `I - F_g G - F_gd H` at `f`; returns the largest
+    /// residual. Each row is cleared over `clear` entries on both sides of the diagonal.
+    pub fn newton(&self, f: &[f64], clear: usize, res: &mut [f64], jac: &mut [f64]) -> f64 {
+        let m = self.m;
+        let mut res_max: f64 = 0.0;
+        for i in 0..m {
+            let row_lo = i.saturating_sub(clear);
+            let row_hi = (i + clear).min(m - 1);
+            jac[i * m + row_lo..=i * m + row_hi].iter_mut().for_each(|x| *x = 0.0);
+            let (g, gd) = self.kinematics(i, f, None);
+            let e = self.law(i).eval(g, gd);
+            res[i] = -(f[i] - e.force);
+            res_max = res_max.max(res[i].abs());
+            for jj in self.j_lo[i]..=self.j_hi[i] {
+                jac[i * m + jj] = -e.d_force_d_compression * self.gm[i * m + jj] - e.d_force_d_rate * self.hm[i * m + jj];
+            }
+            jac[i * m + i] += 1.0;
+        }
+        res_max
+    }
+
+    /// Largest residual `|f - F(g, gdot)|` at `f`.
+    pub fn residual_max(&self, f: &[f64]) -> f64 {
+        (0..self.m).fold(0.0f64, |worst, i| {
+            let (g, gd) = self.kinematics(i, f, None);
+            worst.max((f[i] - self.law(i).eval(g, gd).force).abs())
+        })
+    }
+
+    /// Nonlinear Gauss-Seidel over the wheels: each wheel's force solves its own equation with
+    /// the others fixed, by Newton steps kept inside a bracket (bisection when a step leaves
+    /// it). A wheel's residual `f - F` increases with its own force (more force compresses the
+    /// contact less), so the bracket holds a root, or the point where a discontinuous law jumps
+    /// across zero. Returns the number of sweeps.
+    #[allow(clippy::result_unit_err)]
+    pub fn gauss_seidel(&self, f: &mut [f64], tol: f64) -> Result<usize, ()> {
+        let m = self.m;
+        for sweep in 1..=500 {
+            let mut change: f64 = 0.0;
+            for i in 0..m {
+                let law = self.law(i);
+                let q = self.wheels[self.coupled[i]].static_load;
+                let (g_rest, gd_rest) = self.kinematics(i, f, Some(i));
+                let (gii, hii) = (self.gm[i * m + i], self.hm[i * m + i]);
+                let r = |x: f64| {
+                    let e = law.eval(g_rest + gii * x, gd_rest + hii * x);
+                    (x - e.force, 1.0 - e.d_force_d_compression * gii - e.d_force_d_rate * hii)
+                };
+                // R >= 0 for one-sided laws: f >= -Q; two-sided laws may need tension, so expand
+                let mut lo = -q;
+                let mut r_lo = r(lo).0;
+                let mut down = 0;
+                while r_lo > 0.0 && down < 60 {
+                    lo -= q.max(1.0) * f64::powi(2.0, down);
+                    r_lo = r(lo).0;
+                    down += 1;
+                }
+                let mut hi = lo.max(lo - r_lo);
+                let mut r_hi = r(hi).0;
+                let mut expand = 0;
+                while r_hi < 0.0 && expand < 60 {
+                    hi += (hi - lo).max(q);
+                    r_hi = r(hi).0;
+                    expand += 1;
+                }
+                if r_lo > 0.0 || r_hi < 0.0 {
+                    return Err(());
+                }
+                let mut x = f[i].clamp(lo, hi);
+                for _ in 0..200 {
+                    let (rx, dr) = r(x);
+                    if rx.abs() <= tol {
+                        break;
+                    }
+                    if rx < 0.0 {
+                        lo = x;
+                    } else {
+                        hi = x;
+                    }
+                    if hi - lo <= tol {
+                        x = 0.5 * (lo + hi);
+                        break;
+                    }
+                    let newton = x - rx / dr;
+                    x = if dr > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+                }
+                change = change.max((x - f[i]).abs());
+                f[i] = x;
+            }
+            if change <= tol {
+                return Ok(sweep);
+            }
+        }
+        Err(())
+    }
+}
+
+/// LU without pivoting restricted to a band of half-width `band`, then solve in place.
+/// Returns false (leaving `a` partly factored) when a pivot is too small to trust.
+pub fn banded_lu_solve(a: &mut [f64], m: usize, band: usize, b: &mut [f64]) -> bool {
+    for k in 0..m {
+        let hi = (k + band).min(m - 1);
+        let piv = a[k * m + k];
+        let scale = (k..=hi).fold(0.0f64, |s, j| s.max(a[k * m + j].abs()));
+        if !(piv.abs() > 1e-10 * scale) {
+            return false;
+        }
+        let inv = 1.0 / piv;
+        for i in k + 1..=hi {
+            let l = a[i * m + k] * inv;
+            if l == 0.0 {
+                continue;
+            }
+            a[i * m + k] = l;
+            for j in k + 1..=hi {
+                a[i * m + j] -= l * a[k * m + j];
+            }
+        }
+    }
+    for i in 0..m {
+        let lo = i.saturating_sub(band);
+        let mut s = b[i];
+        for j in lo..i {
+            s -= a[i * m + j] * b[j];
+        }
+        b[i] = s;
+    }
+    for i in (0..m).rev() {
+        let hi = (i + band).min(m - 1);
+        let mut s = b[i];
+        for j in i + 1..=hi {
+            s -= a[i * m + j] * b[j];
+        }
+        b[i] = s / a[i * m + i];
+    }
+    true
+}
+

@@ -1,0 +1,414 @@
+//! The implicit stepper of the α family (Newmark, HHT-α, generalized-α).
+//!
+//! Track (banded, constant matrices) and vehicles (dense blocks) are coupled only through the
+//! wheelset contact forces. With the constant effective matrix `A = K + c_m M + a1 C`
+//! factorized once, every step is solved in the space of the `m` unknown dynamic contact
+//! forces `f`:
+//!
+//! * `u = A^{-1}(b + sum_j c_j f_j)` where `c_j` spreads `f_j` onto the rail (downward) and
+//!   onto wheelset `j` (upward); the rail part of `A^{-1} c_j` is `z_j = A^{-1} N_j^T`, built
+//!   from cached, support-truncated inverse columns;
+//! * the contact compressions and rates are then affine in `f` (`g = g0 + G f`,
+//!   `gdot = gd0 + H f`) and the laws close the system ([`crate::contact_solve`]);
+//! * one more pass gives `u`, then the Newmark relations give `v` and `a`.
+//!
+//! The rail velocity under a moving wheel includes the convective term `v dw/dx`, so the
+//! visco-elastic law gives non-symmetric coupling.
+
+use crate::banded::BandCholesky;
+use crate::columns::ColumnCache;
+use crate::contact_solve::{banded_lu_solve, ContactSystem};
+use crate::dense;
+use crate::integrator::AlphaSet;
+use crate::kernels::{alpha_history, alpha_update, matvec2_dia, matvec_add_dia, newmark_history, Diagonals};
+use crate::problem::Problem;
+use crate::state::State;
+use crate::stepper::{StepReport, Stepper};
+use crate::track::RailPoint;
+use crate::vehicles::BlockDiag;
+use crate::CoreError;
+
+pub struct ImplicitStepper<'a> {
+    problem: &'a Problem,
+    set: AlphaSet,
+    chol: BandCholesky,
+    mass: Diagonals,
+    damping: Diagonals,
+    /// Only for members with `α_f > 0` (the `K u_n` history).
+    stiffness: Option<Diagonals>,
+    m_v: BlockDiag,
+    c_v: BlockDiag,
+    k_v: BlockDiag,
+    a_v_inv: BlockDiag,
+    /// Coupled wheels, front first, and their offsets.
+    coupled: Vec<usize>,
+    offsets: Vec<f64>,
+    /// Vehicle coupling of the contact forces: `(A_v^{-1})[q_i, q_j]`.
+    vv: Vec<f64>,
+    block_lo: Vec<usize>,
+    block_hi: Vec<usize>,
+    cache: ColumnCache,
+    q_scale: f64,
+    w: Work,
+}
+
+/// Workspaces, allocated once.
+struct Work {
+    ha_t: Vec<f64>,
+    hv_t: Vec<f64>,
+    hm_t: Vec<f64>,
+    hc_t: Vec<f64>,
+    hk_t: Vec<f64>,
+    y_t: Vec<f64>,
+    ha_v: Vec<f64>,
+    hv_v: Vec<f64>,
+    hm_v: Vec<f64>,
+    hc_v: Vec<f64>,
+    hk_v: Vec<f64>,
+    rhs_v: Vec<f64>,
+    y_v: Vec<f64>,
+    points: Vec<RailPoint>,
+    points_prev: Vec<RailPoint>,
+    g0: Vec<f64>,
+    gd0: Vec<f64>,
+    gm: Vec<f64>,
+    hm: Vec<f64>,
+    jac: Vec<f64>,
+    res: Vec<f64>,
+    piv: Vec<usize>,
+    lu_work: Vec<f64>,
+    j_lo: Vec<usize>,
+    j_hi: Vec<usize>,
+    fill_band: usize,
+    z_buf: Vec<f64>,
+    z_lo: Vec<usize>,
+    z_len: Vec<usize>,
+    f: Vec<f64>,
+    f_prev: Vec<f64>,
+    f_trial: Vec<f64>,
+}
+
+impl<'a> ImplicitStepper<'a> {
+    pub fn new(problem: &'a Problem, set: &AlphaSet) -> Result<Self, CoreError> {
+        let t = problem.track.as_ref();
+        let (cm, cc) = (set.mass_coefficient(), set.damping_coefficient());
+        let a_track = t.stiffness().add_scaled(cm, t.mass()).add_scaled(cc, t.damping());
+        let chol = BandCholesky::factor(&a_track, "track effective matrix K + c_m M + a1 C")?;
+        let veh = &problem.vehicles;
+        let a_v_inv = veh.effective_inverse(cm, cc)?;
+        let coupled = problem.coupled_wheels();
+        let m = coupled.len();
+        let offsets: Vec<f64> = coupled.iter().map(|&j| problem.wheels[j].offset).collect();
+        let mut vv = vec![0.0; m * m];
+        let mut block_lo = vec![usize::MAX; m];
+        let mut block_hi = vec![0usize; m];
+        for i in 0..m {
+            let qi = problem.wheels[coupled[i]].dof.unwrap();
+            for j in 0..m {
+                let qj = problem.wheels[coupled[j]].dof.unwrap();
+                vv[i * m + j] = a_v_inv.get(qi, qj);
+                if a_v_inv.block_of[qi] == a_v_inv.block_of[qj] {
+                    block_lo[i] = block_lo[i].min(j);
+                    block_hi[i] = block_hi[i].max(j);
+                }
+            }
+        }
+        let (n_t, n_v, n_w) = (t.n_dof(), veh.n_dof(), problem.wheels.len());
+        let alpha = !set.is_newmark();
+        let opt = |n: usize| if alpha { vec![0.0; n] } else { Vec::new() };
+        let w = Work {
+            ha_t: vec![0.0; n_t],
+            hv_t: vec![0.0; n_t],
+            hm_t: opt(n_t),
+            hc_t: opt(n_t),
+            hk_t: opt(n_t),
+            y_t: vec![0.0; n_t],
+            ha_v: vec![0.0; n_v],
+            hv_v: vec![0.0; n_v],
+            hm_v: opt(n_v),
+            hc_v: opt(n_v),
+            hk_v: opt(n_v),
+            rhs_v: vec![0.0; n_v],
+            y_v: vec![0.0; n_v],
+            points: vec![RailPoint::default(); n_w],
+            points_prev: vec![RailPoint::default(); n_w],
+            g0: vec![0.0; m],
+            gd0: vec![0.0; m],
+            gm: vec![0.0; m * m],
+            hm: vec![0.0; m * m],
+            jac: vec![0.0; m * m],
+            res: vec![0.0; m],
+            piv: vec![0; m],
+            lu_work: vec![0.0; m],
+            j_lo: vec![0; m],
+            j_hi: vec![0; m],
+            fill_band: 0,
+            z_buf: vec![0.0; m * n_t],
+            z_lo: vec![0; m],
+            z_len: vec![0; m],
+            f: vec![0.0; m],
+            f_prev: vec![0.0; m],
+            f_trial: vec![0.0; m],
+        };
+        Ok(ImplicitStepper {
+            problem,
+            set: *set,
+            chol,
+            mass: Diagonals::from_sym(t.mass()),
+            damping: Diagonals::from_sym(t.damping()),
+            stiffness: alpha.then(|| Diagonals::from_sym(t.stiffness())),
+            m_v: veh.mass_blocks(),
+            c_v: veh.damping_blocks(),
+            k_v: veh.stiffness_blocks(),
+            a_v_inv,
+            coupled,
+            offsets,
+            vv,
+            block_lo,
+            block_hi,
+            cache: ColumnCache::new(n_t),
+            q_scale: problem.force_scale(),
+            w,
+        })
+    }
+
+    /// Right-hand sides of the track and vehicles without the unknown contact forces, solved:
+    /// `y_t = A^{-1} b_t`, `y_v = A_v^{-1} b_v`; keeps `rhs_v` for the final vehicle solve.
+    fn free_response(&mut self, state: &State, t1: f64) {
+        let p = self.problem;
+        let s = &self.set;
+        let w = &mut self.w;
+        let (tr, ve) = (&state.track, &state.vehicles);
+        let wf = s.force_weight();
+        if let Some(stiffness) = &self.stiffness {
+            alpha_history(s, &tr.u, &tr.v, &tr.a, &mut w.ha_t, &mut w.hv_t, &mut w.hm_t, &mut w.hc_t, &mut w.hk_t);
+            matvec2_dia(&self.mass, &w.hm_t, &self.damping, &w.hc_t, &mut w.y_t);
+            matvec_add_dia(stiffness, &w.hk_t, &mut w.y_t);
+            alpha_history(s, &ve.u, &ve.v, &ve.a, &mut w.ha_v, &mut w.hv_v, &mut w.hm_v, &mut w.hc_v, &mut w.hk_v);
+            w.rhs_v.iter_mut().for_each(|x| *x = 0.0);
+            self.m_v.matvec2_add(&w.hm_v, &self.c_v, &w.hc_v, &mut w.rhs_v);
+            self.k_v.matvec_add(&w.hk_v, &mut w.rhs_v);
+        } else {
+            newmark_history(s, &tr.u, &tr.v, &tr.a, &mut w.ha_t, &mut w.hv_t);
+            matvec2_dia(&self.mass, &w.ha_t, &self.damping, &w.hv_t, &mut w.y_t);
+            newmark_history(s, &ve.u, &ve.v, &ve.a, &mut w.ha_v, &mut w.hv_v);
+            w.rhs_v.iter_mut().for_each(|x| *x = 0.0);
+            self.m_v.matvec2_add(&w.ha_v, &self.c_v, &w.hv_v, &mut w.rhs_v);
+        }
+        w.y_t.iter_mut().for_each(|x| *x = -*x);
+        w.rhs_v.iter_mut().for_each(|x| *x = -*x);
+        p.rail_points(t1, &mut w.points);
+        for (j, wh) in p.wheels.iter().enumerate() {
+            w.points[j].spread(wh.static_load, &mut w.y_t);
+        }
+        if wf != 0.0 {
+            // the previous step's forces, weighted: F_{n+1} + w_F F_n
+            p.rail_points(state.time, &mut w.points_prev);
+            for (j, wh) in p.wheels.iter().enumerate() {
+                w.points_prev[j].spread(wf * (wh.static_load + state.contact_force[j]), &mut w.y_t);
+                if let Some(q) = wh.dof {
+                    w.rhs_v[q] -= wf * state.contact_force[j];
+                }
+            }
+        }
+        self.chol.solve_in_place(&mut w.y_t);
+        self.a_v_inv.matvec(&w.rhs_v, &mut w.y_v);
+    }
+
+    /// Which pairs of wheels interact this step (banded in front-to-back order), and each
+    /// wheel's rail response `z_i = A^{-1} N_i^T` over its support.
+    fn couplings(&mut self) {
+        let p = self.problem;
+        let w = &mut self.w;
+        let m = self.coupled.len();
+        let n_t = p.track.n_dof();
+        let mut point_reach: f64 = 0.0;
+        for i in 0..m {
+            let pt = &w.points[self.coupled[i]];
+            self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
+            point_reach = point_reach.max(self.cache.point_reach(pt));
+        }
+        let reach = self.cache.radius + 2.0 * point_reach;
+        let mut band = 0usize;
+        for i in 0..m {
+            let mut lo = i;
+            while lo > 0 && (self.offsets[i] - self.offsets[lo - 1]).abs() <= reach {
+                lo -= 1;
+            }
+            let mut hi = i;
+            while hi + 1 < m && (self.offsets[hi + 1] - self.offsets[i]).abs() <= reach {
+                hi += 1;
+            }
+            w.j_lo[i] = lo.min(self.block_lo[i]);
+            w.j_hi[i] = hi.max(self.block_hi[i]);
+            band = band.max(i - w.j_lo[i]).max(w.j_hi[i] - i);
+        }
+        w.fill_band = w.fill_band.max(band);
+        for i in 0..m {
+            let (lo, len) = self.cache.point_response(&w.points[self.coupled[i]], &mut w.z_buf[i * n_t..(i + 1) * n_t]);
+            w.z_lo[i] = lo;
+            w.z_len[i] = len;
+        }
+    }
+
+    /// `g0`, `gd0`, `G`, `H` of the contact system.
+    fn kinematics(&mut self, t1: f64) {
+        let p = self.problem;
+        let s = &self.set;
+        let w = &mut self.w;
+        let m = self.coupled.len();
+        let n_t = p.track.n_dof();
+        let v = p.motion.speed;
+        for i in 0..m {
+            let ji = self.coupled[i];
+            let pi = &w.points[ji];
+            let qi = p.wheels[ji].dof.unwrap();
+            let (wy, dwy, _) = pi.interpolate(&w.y_t);
+            let whv = pi.value(&w.hv_t);
+            let (r, dr) = p.excitation.profile(ji, pi.x, t1);
+            let g_free = w.y_v[qi] - wy;
+            w.g0[i] = g_free - r;
+            w.gd0[i] = s.a1 * g_free + (w.hv_v[qi] - whv) - v * dwy - v * dr;
+            for jj in w.j_lo[i]..=w.j_hi[i] {
+                let (mut x, mut dx) = (0.0, 0.0);
+                if w.z_len[jj] > 0 {
+                    let (lo, len) = (w.z_lo[jj], w.z_len[jj]);
+                    let zj = &w.z_buf[jj * n_t..jj * n_t + len];
+                    for k in 0..pi.len {
+                        let d = pi.dofs[k];
+                        if d >= lo && d < lo + len {
+                            let val = zj[d - lo];
+                            x += pi.n[k] * val;
+                            dx += pi.dn[k] * val;
+                        }
+                    }
+                }
+                let gij = -x - self.vv[i * m + jj];
+                w.gm[i * m + jj] = gij;
+                w.hm[i * m + jj] = s.a1 * gij - v * dx;
+            }
+        }
+    }
+
+    /// Solve the contact system for `w.f`; returns (iterations, used the fallback).
+    fn solve_contact(&mut self, step: usize, t1: f64) -> Result<(usize, bool), CoreError> {
+        let p = self.problem;
+        let w = &mut self.w;
+        let m = self.coupled.len();
+        let fast_path = self.coupled.iter().all(|&j| p.wheels[j].law.is_linear());
+        if !fast_path {
+            // predictor: linear extrapolation of the last two steps' forces
+            for i in 0..m {
+                w.f[i] = 2.0 * w.f[i] - w.f_prev[i];
+            }
+        }
+        let tol = p.solver.newton_tol * self.q_scale;
+        let system = ContactSystem { m, j_lo: &w.j_lo, j_hi: &w.j_hi, gm: &w.gm, hm: &w.hm, g0: &w.g0, gd0: &w.gd0, coupled: &self.coupled, wheels: &p.wheels };
+        let band = w.j_lo.iter().zip(&w.j_hi).enumerate().map(|(i, (lo, hi))| (i - lo).max(hi - i)).max().unwrap_or(0);
+        let mut iters = 0;
+        let mut stalled = false;
+        let mut res_max = system.newton(&w.f, w.fill_band, &mut w.res, &mut w.jac);
+        loop {
+            if !fast_path && res_max <= tol {
+                return Ok((iters, false));
+            }
+            if iters >= p.solver.newton_max_iter || stalled {
+                // Newton stalls where a law is discontinuous (a damped linear spring landing)
+                // or cycles between lift-off states: safeguarded Gauss-Seidel brackets each
+                // wheel's force (its residual increases with its force).
+                return match system.gauss_seidel(&mut w.f, tol) {
+                    Ok(sweeps) => Ok((iters + sweeps, true)),
+                    Err(_) => {
+                        let worst = (0..m).max_by(|&a, &b| w.res[a].abs().total_cmp(&w.res[b].abs())).unwrap_or(0);
+                        Err(CoreError::NewtonFailed { step, time: t1, wheel: self.coupled.get(worst).copied().unwrap_or(0), residual: res_max })
+                    }
+                };
+            }
+            iters += 1;
+            if m > 0 && !banded_lu_solve(&mut w.jac, m, band, &mut w.res) {
+                // a small pivot: rebuild the whole Jacobian and factor it with pivoting
+                system.newton(&w.f, m, &mut w.res, &mut w.jac);
+                if let Err(row) = dense::lu_factor(&mut w.jac, m, &mut w.piv) {
+                    return Err(CoreError::Diverged { step, time: t1, reason: format!("the contact Jacobian is singular at wheelset {}", self.coupled[row] + 1) });
+                }
+                dense::lu_solve(&w.jac, m, &w.piv, &mut w.res, &mut w.lu_work);
+            }
+            if fast_path {
+                for i in 0..m {
+                    w.f[i] += w.res[i];
+                }
+                return Ok((iters, false));
+            }
+            // backtracking line search on the largest residual (the laws are only piecewise
+            // smooth at lift-off and landing)
+            let mut alpha = 1.0;
+            let trial = loop {
+                for i in 0..m {
+                    w.f_trial[i] = w.f[i] + alpha * w.res[i];
+                }
+                let trial = system.residual_max(&w.f_trial);
+                if trial < res_max || alpha < 1.0 / 64.0 {
+                    break trial;
+                }
+                alpha *= 0.5;
+            };
+            stalled = trial >= res_max;
+            if !stalled {
+                w.f.copy_from_slice(&w.f_trial);
+            }
+            if trial <= tol {
+                return Ok((iters, false));
+            }
+            res_max = system.newton(&w.f, w.fill_band, &mut w.res, &mut w.jac);
+        }
+    }
+}
+
+impl Stepper for ImplicitStepper<'_> {
+    fn step(&mut self, state: &mut State) -> Result<StepReport, CoreError> {
+        let p = self.problem;
+        let step = state.step + 1;
+        let t1 = step as f64 * self.set.dt;
+        let m = self.coupled.len();
+        let n_t = p.track.n_dof();
+        for i in 0..m {
+            let j = self.coupled[i];
+            self.w.f[i] = state.contact_force[j];
+            self.w.f_prev[i] = state.previous_contact_force[j];
+        }
+        self.free_response(state, t1);
+        self.couplings();
+        self.kinematics(t1);
+        let (iters, fallback) = self.solve_contact(step, t1)?;
+
+        // final displacements: u = y + sum_j f_j z_j (track), A_v^{-1}(b_v - f) (vehicles)
+        let w = &mut self.w;
+        state.previous_contact_force.copy_from_slice(&state.contact_force);
+        for i in 0..m {
+            let j = self.coupled[i];
+            let fi = w.f[i];
+            if !fi.is_finite() || fi.abs() > 1e6 * self.q_scale {
+                return Err(CoreError::Diverged { step, time: t1, reason: format!("the contact force of wheelset {} reached {:.4e} N", j + 1, fi + p.wheels[j].static_load) });
+            }
+            w.rhs_v[p.wheels[j].dof.unwrap()] -= fi;
+            let (lo, len) = (w.z_lo[i], w.z_len[i]);
+            for (u, zz) in w.y_t[lo..lo + len].iter_mut().zip(&w.z_buf[i * n_t..i * n_t + len]) {
+                *u += fi * zz;
+            }
+            state.contact_force[j] = fi;
+        }
+        let s = &self.set;
+        let tr = &mut state.track;
+        std::mem::swap(&mut tr.u, &mut w.y_t);
+        let mut worst = alpha_update(s, &tr.u, &w.ha_t, &w.hv_t, &mut tr.v, &mut tr.a);
+        let ve = &mut state.vehicles;
+        self.a_v_inv.matvec(&w.rhs_v, &mut ve.u);
+        worst = worst.max(alpha_update(s, &ve.u, &w.ha_v, &w.hv_v, &mut ve.v, &mut ve.a));
+        state.step = step;
+        state.time = t1;
+        if !(worst <= p.solver.divergence_limit) {
+            return Err(CoreError::Diverged { step, time: t1, reason: format!("a displacement reached {worst:e} m (limit {:e} m)", p.solver.divergence_limit) });
+        }
+        Ok(StepReport { newton_iterations: iters, fallback })
+    }
+}

@@ -1,0 +1,194 @@
+//! A validated problem: track model, vehicles, wheels and their contact laws, the train's
+//! motion, the excitation slot and the output plan, built once and read by every part.
+
+use crate::contact::ContactLaw;
+use crate::track::{RailPoint, TrackModel};
+use crate::vehicles::Vehicles;
+use crate::CoreError;
+
+/// One wheelset (or a prescribed moving load when `dof` is `None`).
+#[derive(Clone, Copy, Debug)]
+pub struct Wheel {
+    /// Distance behind the leading wheelset [m].
+    pub offset: f64,
+    /// Index of the wheelset bounce DOF in the vehicle DOF vector.
+    pub dof: Option<usize>,
+    /// Static load `Q` the wheelset presses on the rail [N].
+    pub static_load: f64,
+    pub law: ContactLaw,
+}
+
+/// The train runs at constant speed: wheel `j` is at `lead_start + speed t - offset_j`.
+#[derive(Clone, Copy, Debug)]
+pub struct TrainMotion {
+    /// Train speed [m/s].
+    pub speed: f64,
+    /// Position of the leading wheelset at t = 0 [m].
+    pub lead_start: f64,
+}
+
+/// The rail surface profile seen by the wheels (slot for irregularities and defects).
+///
+/// Sign: `r` is positive downward (a dip of the rail surface), so the contact compression is
+/// `g = V - W - r` and its rate `gdot = dV/dt - dW/dt - v dr/dx`.
+#[derive(Clone, Debug, Default)]
+pub enum Excitation {
+    /// A perfectly smooth rail and round wheels.
+    #[default]
+    Smooth,
+}
+
+impl Excitation {
+    /// `(r, dr/dx)` under wheel `wheel` at position `x` at time `t`.
+    #[inline]
+    pub fn profile(&self, _wheel: usize, _x: f64, _t: f64) -> (f64, f64) {
+        match self {
+            Excitation::Smooth => (0.0, 0.0),
+        }
+    }
+}
+
+/// What a run records.
+#[derive(Clone, Debug)]
+pub struct OutputPlan {
+    /// Record histories every `every` steps (step 0 included).
+    pub every: usize,
+    /// Fixed track sections [m] whose response is recorded.
+    pub sections: Vec<f64>,
+    /// Record the whole track DOF vector every `field_every` steps (0 = never).
+    pub field_every: usize,
+    /// Record every vehicle DOF (displacement, velocity, acceleration) at each record.
+    pub record_vehicles: bool,
+    /// Accumulate displacement and bending-moment envelopes at every node and every step.
+    pub envelopes: bool,
+}
+
+impl Default for OutputPlan {
+    fn default() -> Self {
+        OutputPlan { every: 1, sections: Vec::new(), field_every: 0, record_vehicles: true, envelopes: true }
+    }
+}
+
+/// Settings of the contact solve and the health checks.
+#[derive(Clone, Debug)]
+pub struct SolverSettings {
+    /// Newton tolerance on the contact-force residual, relative to the largest static load.
+    pub newton_tol: f64,
+    pub newton_max_iter: usize,
+    /// A displacement larger than this [m] anywhere is taken as divergence (checked every step).
+    pub divergence_limit: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings { newton_tol: 1e-10, newton_max_iter: 30, divergence_limit: 1.0 }
+    }
+}
+
+pub struct Problem {
+    pub track: Box<dyn TrackModel>,
+    pub vehicles: Vehicles,
+    pub wheels: Vec<Wheel>,
+    pub motion: TrainMotion,
+    pub excitation: Excitation,
+    pub output: OutputPlan,
+    pub solver: SolverSettings,
+    /// Number of time steps of a full run.
+    pub n_steps: usize,
+}
+
+impl Problem {
+    pub fn new(
+        track: Box<dyn TrackModel>,
+        vehicles: Vehicles,
+        wheels: Vec<Wheel>,
+        motion: TrainMotion,
+        output: OutputPlan,
+        solver: SolverSettings,
+        n_steps: usize,
+    ) -> Result<Self, CoreError> {
+        let p = Problem { track, vehicles, wheels, motion, excitation: Excitation::Smooth, output, solver, n_steps };
+        p.validate()?;
+        Ok(p)
+    }
+
+    fn validate(&self) -> Result<(), CoreError> {
+        let t = &*self.track;
+        let n_t = t.n_dof();
+        for (name, m) in [("track mass", t.mass()), ("track damping", t.damping()), ("track stiffness", t.stiffness())] {
+            if m.n != n_t || m.p != t.mass().p {
+                return Err(CoreError::input(name, "mass, damping and stiffness must have the same size and bandwidth".into()));
+            }
+        }
+        if n_t == 0 {
+            return Err(CoreError::input("track", "has no free DOF".into()));
+        }
+        self.vehicles.validate()?;
+        let n_v = self.vehicles.n_dof();
+        for (j, w) in self.wheels.iter().enumerate() {
+            if let Some(d) = w.dof {
+                if d >= n_v {
+                    return Err(CoreError::input("wheels.dof", format!("wheel {j}: DOF {d} >= number of vehicle DOFs {n_v}")));
+                }
+            }
+            if !w.offset.is_finite() || !w.static_load.is_finite() {
+                return Err(CoreError::input("wheels", format!("wheel {j}: offset and static load must be finite")));
+            }
+        }
+        let o = &self.output;
+        if o.every == 0 {
+            return Err(CoreError::input("output.every", "must be at least 1".into()));
+        }
+        let (x0, x1) = t.extent();
+        for &x in &o.sections {
+            if !(x >= x0 && x <= x1) {
+                return Err(CoreError::input("output.sections", format!("section {x} m is outside the track [{x0}, {x1}] m")));
+            }
+        }
+        if !self.motion.speed.is_finite() || !self.motion.lead_start.is_finite() {
+            return Err(CoreError::input("speed", "speed and start position must be finite".into()));
+        }
+        let s = &self.solver;
+        if !(s.newton_tol > 0.0) || s.newton_max_iter == 0 || !(s.divergence_limit > 0.0) {
+            return Err(CoreError::input("solver", "newton_tol and divergence_limit must be positive, newton_max_iter at least 1".into()));
+        }
+        Ok(())
+    }
+
+    /// Position of wheel `j` at time `t` [m] (the one place that says where a wheel is).
+    #[inline]
+    pub fn wheel_position(&self, j: usize, t: f64) -> f64 {
+        self.motion.lead_start + self.motion.speed * t - self.wheels[j].offset
+    }
+
+    /// Where every wheel acts on the rail at time `t`.
+    pub fn rail_points(&self, t: f64, out: &mut [RailPoint]) {
+        for (j, p) in out.iter_mut().enumerate() {
+            *p = self.track.rail_point(self.wheel_position(j, t));
+        }
+    }
+
+    /// Indices of the wheels coupled to vehicle DOFs, front first.
+    pub fn coupled_wheels(&self) -> Vec<usize> {
+        let mut c: Vec<usize> = (0..self.wheels.len()).filter(|&j| self.wheels[j].dof.is_some()).collect();
+        c.sort_by(|&a, &b| self.wheels[a].offset.total_cmp(&self.wheels[b].offset));
+        c
+    }
+
+    /// The largest static load (at least 1 N): the scale of contact-force tolerances.
+    pub fn force_scale(&self) -> f64 {
+        self.wheels.iter().map(|w| w.static_load.abs()).fold(1.0, f64::max)
+    }
+
+    /// Contact compression `g = V - W - r` and its rate of wheel `j`, from the wheel's DOF
+    /// state and the rail point's interpolated state at time `t`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn compression(&self, j: usize, p: &RailPoint, t: f64, track_u: &[f64], track_v: &[f64], wheel_u: f64, wheel_v: f64) -> (f64, f64) {
+        let (w, dw, _) = p.interpolate(track_u);
+        let wt = p.value(track_v);
+        let (r, dr) = self.excitation.profile(j, p.x, t);
+        let v = self.motion.speed;
+        (wheel_u - w - r, wheel_v - wt - v * dw - v * dr)
+    }
+}

@@ -1,0 +1,327 @@
+//! The recorder: driven by the output plan, it observes the state after every step and keeps
+//! decimated histories, whole-track snapshots, per-step minima and contact-loss events, and
+//! per-node envelopes of displacement and bending moment accumulated at every step.
+//!
+//! Everything it returns is a [`NamedArray`]: adding an output means adding it here and to
+//! the Python result schema, nothing else.
+
+use crate::problem::Problem;
+use crate::state::State;
+use crate::track::{PointLoad, RailPoint, TrackMotion};
+
+/// One output array, row-major over `shape`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedArray {
+    pub name: &'static str,
+    pub shape: Vec<usize>,
+    pub data: Vec<f64>,
+}
+
+/// One loss of wheel–rail contact: from the first step with `R <= 0` to the first step with
+/// `R > 0` again (`ended = false` when the run ended first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossEvent {
+    pub wheel: usize,
+    pub start_time: f64,
+    pub end_time: f64,
+    pub start_position: f64,
+    pub ended: bool,
+}
+
+/// Totals over the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    pub steps: usize,
+    /// Steps whose contact forces needed the Gauss-Seidel fallback.
+    pub fallback_steps: usize,
+    /// Newton iterations summed over all steps, and the most in one step.
+    pub newton_iterations: usize,
+    pub newton_max_iterations: usize,
+}
+
+/// Everything a run returns.
+#[derive(Clone, Debug, Default)]
+pub struct Output {
+    pub arrays: Vec<NamedArray>,
+    pub events: Vec<LossEvent>,
+    pub stats: RunStats,
+}
+
+impl Output {
+    pub fn get(&self, name: &str) -> Option<&NamedArray> {
+        self.arrays.iter().find(|a| a.name == name)
+    }
+
+    /// The data of an array that must exist.
+    pub fn data(&self, name: &str) -> &[f64] {
+        &self.get(name).unwrap_or_else(|| panic!("no output array named {name}")).data
+    }
+}
+
+/// Per-node running extremes and when they occurred.
+struct Envelope {
+    max: Vec<f64>,
+    max_time: Vec<f64>,
+    min: Vec<f64>,
+    min_time: Vec<f64>,
+}
+
+impl Envelope {
+    fn new(n: usize) -> Self {
+        Envelope { max: vec![f64::NEG_INFINITY; n], max_time: vec![0.0; n], min: vec![f64::INFINITY; n], min_time: vec![0.0; n] }
+    }
+
+    #[inline]
+    fn update(&mut self, values: &[f64], t: f64) {
+        // arithmetic blends rather than branches, so that the loop vectorizes
+        let n = values.len();
+        let (max, max_time, min, min_time) = (&mut self.max[..n], &mut self.max_time[..n], &mut self.min[..n], &mut self.min_time[..n]);
+        dispatch!(env_avx, {
+            for (((x, mx), mt), (mn, nt)) in values.iter().zip(max.iter_mut()).zip(max_time.iter_mut()).zip(min.iter_mut().zip(min_time.iter_mut())) {
+                let up = (*x > *mx) as u8 as f64;
+                let down = (*x < *mn) as u8 as f64;
+                *mt = *mt * (1.0 - up) + t * up; // exact for up in {0, 1}
+                *nt = *nt * (1.0 - down) + t * down;
+                *mx = mx.max(*x);
+                *mn = mn.min(*x);
+            }
+        })
+    }
+}
+
+pub struct Recorder<'a> {
+    problem: &'a Problem,
+    n_rec: usize,
+    n_fields: usize,
+    n_nodes: usize,
+    n_vr: usize,
+    h: Vec<(&'static str, usize, Vec<f64>)>,
+    points: Vec<RailPoint>,
+    section_points: Vec<RailPoint>,
+    loads: Vec<PointLoad>,
+    nodal: Vec<f64>,
+    displacement: Option<Envelope>,
+    moment: Option<Envelope>,
+    min_force: Vec<f64>,
+    min_force_time: Vec<f64>,
+    in_loss: Vec<bool>,
+    loss_start: Vec<(f64, f64)>,
+    events: Vec<LossEvent>,
+    stats: RunStats,
+}
+
+// history slots, in the order of `Recorder::h`
+const TIME: usize = 0;
+const CONTACT: usize = 1;
+const WHEEL_U: usize = 2;
+const WHEEL_V: usize = 3;
+const WHEEL_A: usize = 4;
+const RAIL_U: usize = 5;
+const RAIL_V: usize = 6;
+const RAIL_A: usize = 7;
+const VEH_U: usize = 8;
+const VEH_V: usize = 9;
+const VEH_A: usize = 10;
+const SEC_U: usize = 11;
+const SEC_V: usize = 12;
+const SEC_A: usize = 13;
+const SEC_M: usize = 14;
+const FIELD_T: usize = 15;
+const FIELD_U: usize = 16;
+const FIELD_V: usize = 17;
+const FIELD_M: usize = 18;
+const FIELD_W: usize = 19;
+
+impl<'a> Recorder<'a> {
+    pub fn new(problem: &'a Problem) -> Self {
+        let plan = &problem.output;
+        let n_steps = problem.n_steps;
+        let n_rec = n_steps / plan.every + 1;
+        let n_fields = n_steps.checked_div(plan.field_every).map_or(0, |n| n + 1);
+        let n_w = problem.wheels.len();
+        let n_s = plan.sections.len();
+        let n_vr = if plan.record_vehicles { problem.vehicles.n_dof() } else { 0 };
+        let n_t = problem.track.n_dof();
+        let n_nodes = problem.track.node_positions().len();
+        let per_record = [
+            ("time", 1),
+            ("contact_force", n_w),
+            ("wheel_displacement", n_w),
+            ("wheel_velocity", n_w),
+            ("wheel_acceleration", n_w),
+            ("rail_displacement", n_w),
+            ("rail_velocity", n_w),
+            ("rail_acceleration", n_w),
+            ("vehicle_displacement", n_vr),
+            ("vehicle_velocity", n_vr),
+            ("vehicle_acceleration", n_vr),
+            ("section_displacement", n_s),
+            ("section_velocity", n_s),
+            ("section_acceleration", n_s),
+            ("section_moment", n_s),
+        ];
+        let per_field = [("field_time", 1), ("field_displacement", n_t), ("field_velocity", n_t), ("field_moment", n_nodes), ("field_node_displacement", n_nodes)];
+        let mut h: Vec<(&'static str, usize, Vec<f64>)> = per_record.iter().map(|&(n, w)| (n, w, vec![0.0; n_rec * w])).collect();
+        h.extend(per_field.iter().map(|&(n, w)| (n, w, vec![0.0; n_fields * w])));
+        let env = plan.envelopes;
+        Recorder {
+            problem,
+            n_rec,
+            n_fields,
+            n_nodes,
+            n_vr,
+            h,
+            points: vec![RailPoint::default(); n_w],
+            section_points: plan.sections.iter().map(|&x| problem.track.rail_point(x)).collect(),
+            loads: Vec::with_capacity(n_w),
+            nodal: vec![0.0; n_nodes],
+            displacement: env.then(|| Envelope::new(n_nodes)),
+            moment: env.then(|| Envelope::new(n_nodes)),
+            min_force: problem.wheels.iter().map(|w| w.static_load).collect(),
+            min_force_time: vec![0.0; n_w],
+            in_loss: vec![false; n_w],
+            loss_start: vec![(0.0, 0.0); n_w],
+            events: Vec::new(),
+            stats: RunStats::default(),
+        }
+    }
+
+    /// Observe the state after a step (and the initial state, step 0).
+    pub fn observe(&mut self, s: &State) {
+        let p = self.problem;
+        let t = s.time;
+        self.stats.steps = s.step;
+        // minima and contact-loss events at every step
+        for (j, w) in p.wheels.iter().enumerate() {
+            if w.dof.is_none() {
+                continue;
+            }
+            let r = w.static_load + s.contact_force[j];
+            if r < self.min_force[j] {
+                self.min_force[j] = r;
+                self.min_force_time[j] = t;
+            }
+            if r <= 0.0 && !self.in_loss[j] {
+                self.in_loss[j] = true;
+                self.loss_start[j] = (t, p.wheel_position(j, t));
+            } else if r > 0.0 && self.in_loss[j] {
+                self.in_loss[j] = false;
+                self.events.push(LossEvent { wheel: j, start_time: self.loss_start[j].0, end_time: t, start_position: self.loss_start[j].1, ended: true });
+            }
+        }
+        let record = s.step.is_multiple_of(p.output.every) && s.step / p.output.every < self.n_rec;
+        let field = p.output.field_every > 0 && s.step.is_multiple_of(p.output.field_every) && s.step / p.output.field_every < self.n_fields;
+        let envelopes = self.displacement.is_some();
+        if !(record || field || envelopes) {
+            return;
+        }
+        self.loads.clear();
+        for (j, w) in p.wheels.iter().enumerate() {
+            self.loads.push(PointLoad { x: p.wheel_position(j, t), force: w.static_load + s.contact_force[j] });
+        }
+        let motion = TrackMotion { u: &s.track.u, v: &s.track.v, a: &s.track.a };
+        if let (Some(d), Some(m)) = (&mut self.displacement, &mut self.moment) {
+            p.track.nodal_displacements(&s.track.u, &mut self.nodal);
+            d.update(&self.nodal, t);
+            p.track.nodal_moments(motion, &self.loads, &mut self.nodal);
+            m.update(&self.nodal, t);
+        }
+        if record {
+            self.record(s, s.step / p.output.every, motion);
+        }
+        if field {
+            let r = s.step / p.output.field_every;
+            let n_t = s.track.u.len();
+            self.h[FIELD_T].2[r] = t;
+            self.h[FIELD_U].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.u);
+            self.h[FIELD_V].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.v);
+            let nn = self.n_nodes;
+            p.track.nodal_moments(motion, &self.loads, &mut self.h[FIELD_M].2[r * nn..(r + 1) * nn]);
+            p.track.nodal_displacements(&s.track.u, &mut self.h[FIELD_W].2[r * nn..(r + 1) * nn]);
+        }
+    }
+
+    fn record(&mut self, s: &State, r: usize, motion: TrackMotion<'_>) {
+        let p = self.problem;
+        let v = p.motion.speed;
+        let n_w = p.wheels.len();
+        p.rail_points(s.time, &mut self.points);
+        self.h[TIME].2[r] = s.time;
+        for (j, w) in p.wheels.iter().enumerate() {
+            let pt = &self.points[j];
+            let (ww, dw, ddw) = pt.interpolate(&s.track.u);
+            let (wt, dwt, _) = pt.interpolate(&s.track.v);
+            let wtt = pt.value(&s.track.a);
+            // the rail under the moving wheel: dW/dt = w_t + v w', d2W/dt2 = w_tt + 2 v w_t' + v^2 w''
+            let (rail_v, rail_a) = (wt + v * dw, wtt + 2.0 * v * dwt + v * v * ddw);
+            let k = r * n_w + j;
+            self.h[CONTACT].2[k] = w.static_load + s.contact_force[j];
+            self.h[RAIL_U].2[k] = ww;
+            self.h[RAIL_V].2[k] = rail_v;
+            self.h[RAIL_A].2[k] = rail_a;
+            let (a, b, c) = match w.dof {
+                Some(q) => (s.vehicles.u[q], s.vehicles.v[q], s.vehicles.a[q]),
+                None => (ww, rail_v, rail_a), // a prescribed load rides on the rail
+            };
+            self.h[WHEEL_U].2[k] = a;
+            self.h[WHEEL_V].2[k] = b;
+            self.h[WHEEL_A].2[k] = c;
+        }
+        let n_vr = self.n_vr;
+        if n_vr > 0 {
+            self.h[VEH_U].2[r * n_vr..(r + 1) * n_vr].copy_from_slice(&s.vehicles.u);
+            self.h[VEH_V].2[r * n_vr..(r + 1) * n_vr].copy_from_slice(&s.vehicles.v);
+            self.h[VEH_A].2[r * n_vr..(r + 1) * n_vr].copy_from_slice(&s.vehicles.a);
+        }
+        let n_s = p.output.sections.len();
+        for (i, &x) in p.output.sections.iter().enumerate() {
+            let pt = &self.section_points[i];
+            let k = r * n_s + i;
+            self.h[SEC_U].2[k] = pt.value(&s.track.u);
+            self.h[SEC_V].2[k] = pt.value(&s.track.v);
+            self.h[SEC_A].2[k] = pt.value(&s.track.a);
+            self.h[SEC_M].2[k] = p.track.moment_at(x, motion, &self.loads);
+        }
+    }
+
+    pub fn add_step_report(&mut self, report: &crate::stepper::StepReport) {
+        self.stats.newton_iterations += report.newton_iterations;
+        self.stats.newton_max_iterations = self.stats.newton_max_iterations.max(report.newton_iterations);
+        self.stats.fallback_steps += report.fallback as usize;
+    }
+
+    /// Close open events at `t_end` and hand over every array.
+    pub fn finish(mut self, t_end: f64) -> Output {
+        let p = self.problem;
+        for j in 0..p.wheels.len() {
+            if self.in_loss[j] {
+                self.events.push(LossEvent { wheel: j, start_time: self.loss_start[j].0, end_time: t_end, start_position: self.loss_start[j].1, ended: false });
+            }
+        }
+        self.events.sort_by(|a, b| a.start_time.total_cmp(&b.start_time).then(a.wheel.cmp(&b.wheel)));
+        let (n_rec, n_fields) = (self.n_rec, self.n_fields);
+        let mut arrays: Vec<NamedArray> = Vec::new();
+        for (k, (name, width, data)) in self.h.into_iter().enumerate() {
+            let rows = if k >= FIELD_T { n_fields } else { n_rec };
+            let shape = if width == 1 && (k == TIME || k == FIELD_T) { vec![rows] } else { vec![rows, width] };
+            arrays.push(NamedArray { name, shape, data });
+        }
+        let n_w = p.wheels.len();
+        arrays.push(NamedArray { name: "min_contact_force", shape: vec![n_w], data: self.min_force });
+        arrays.push(NamedArray { name: "min_contact_force_time", shape: vec![n_w], data: self.min_force_time });
+        let nn = self.n_nodes;
+        for (prefix, env) in [("displacement", self.displacement), ("moment", self.moment)] {
+            if let Some(e) = env {
+                let names: [&'static str; 4] = if prefix == "displacement" {
+                    ["node_displacement_max", "node_displacement_max_time", "node_displacement_min", "node_displacement_min_time"]
+                } else {
+                    ["node_moment_max", "node_moment_max_time", "node_moment_min", "node_moment_min_time"]
+                };
+                for (name, data) in names.into_iter().zip([e.max, e.max_time, e.min, e.min_time]) {
+                    arrays.push(NamedArray { name, shape: vec![nn], data });
+                }
+            }
+        }
+        Output { arrays, events: self.events, stats: self.stats }
+    }
+}

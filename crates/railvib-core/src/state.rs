@@ -1,0 +1,96 @@
+//! The state of a run, owned by the caller: a stepper reads it and advances it one step.
+
+use crate::banded::{matvec2, BandCholesky};
+use crate::problem::Problem;
+use crate::track::RailPoint;
+use crate::CoreError;
+
+/// Displacements, velocities and accelerations of a set of DOFs.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Dofs {
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+    /// Acceleration of the step before (kept by the explicit Zhai scheme; empty otherwise).
+    pub a_prev: Vec<f64>,
+}
+
+impl Dofs {
+    pub fn zeros(n: usize) -> Self {
+        Dofs { u: vec![0.0; n], v: vec![0.0; n], a: vec![0.0; n], a_prev: Vec::new() }
+    }
+}
+
+/// Everything that changes during a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct State {
+    pub step: usize,
+    pub time: f64,
+    pub track: Dofs,
+    pub vehicles: Dofs,
+    /// Dynamic contact force `R - Q` of every wheel [N] (0 for prescribed loads).
+    pub contact_force: Vec<f64>,
+    /// The same one step earlier (a predictor for the nonlinear laws).
+    pub previous_contact_force: Vec<f64>,
+}
+
+/// Optional initial displacements and velocities (empty = zero); the accelerations follow
+/// from the equations of motion.
+#[derive(Clone, Debug, Default)]
+pub struct InitialState {
+    pub track_u: Vec<f64>,
+    pub track_v: Vec<f64>,
+    pub vehicle_u: Vec<f64>,
+    pub vehicle_v: Vec<f64>,
+}
+
+impl State {
+    /// The state at t = 0: the given displacements and velocities, the contact forces they
+    /// give, and the accelerations from the equations of motion.
+    pub fn initial(problem: &Problem, init: &InitialState) -> Result<State, CoreError> {
+        let (n_t, n_v) = (problem.track.n_dof(), problem.vehicles.n_dof());
+        let take = |name: &str, x: &Vec<f64>, n: usize| -> Result<Vec<f64>, CoreError> {
+            if x.is_empty() {
+                return Ok(vec![0.0; n]);
+            }
+            if x.len() != n {
+                return Err(CoreError::input(name, format!("has {} values, expected {n}", x.len())));
+            }
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                return Err(CoreError::input(name, format!("entry {i} is not finite")));
+            }
+            Ok(x.clone())
+        };
+        let mut track = Dofs::zeros(n_t);
+        let mut veh = Dofs::zeros(n_v);
+        track.u = take("initial track displacement", &init.track_u, n_t)?;
+        track.v = take("initial track velocity", &init.track_v, n_t)?;
+        veh.u = take("initial vehicle displacement", &init.vehicle_u, n_v)?;
+        veh.v = take("initial vehicle velocity", &init.vehicle_v, n_v)?;
+
+        let n_w = problem.wheels.len();
+        let mut points = vec![RailPoint::default(); n_w];
+        problem.rail_points(0.0, &mut points);
+        let mut f = vec![0.0; n_w];
+        let t = problem.track.as_ref();
+        let mut rhs_t = vec![0.0; n_t];
+        matvec2(t.damping(), &track.v, t.stiffness(), &track.u, &mut rhs_t);
+        rhs_t.iter_mut().for_each(|x| *x = -*x);
+        let mut rhs_v = vec![0.0; n_v];
+        let neg = |x: &[f64]| x.iter().map(|y| -y).collect::<Vec<f64>>();
+        problem.vehicles.damping_blocks().matvec_add(&neg(&veh.v), &mut rhs_v);
+        problem.vehicles.stiffness_blocks().matvec_add(&neg(&veh.u), &mut rhs_v);
+        for (j, w) in problem.wheels.iter().enumerate() {
+            if let Some(q) = w.dof {
+                let (g, gd) = problem.compression(j, &points[j], 0.0, &track.u, &track.v, veh.u[q], veh.v[q]);
+                f[j] = w.law.eval(g, gd).force;
+                rhs_v[q] -= f[j];
+            }
+            points[j].spread(w.static_load + f[j], &mut rhs_t);
+        }
+        BandCholesky::factor(t.mass(), "track mass matrix")?.solve_in_place(&mut rhs_t);
+        track.a = rhs_t;
+        problem.vehicles.mass_inverse()?.matvec(&rhs_v, &mut veh.a);
+        Ok(State { step: 0, time: 0.0, track, vehicles: veh, previous_contact_force: f.clone(), contact_force: f })
+    }
+}

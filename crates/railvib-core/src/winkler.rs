@@ -1,0 +1,472 @@
+//! The reference track model: an Euler–Bernoulli beam (both rails) on a damped Winkler
+//! foundation, cubic Hermite elements on a uniform mesh.
+//!
+//! ```text
+//! EJ (w'''' + mu dw''''/dt) + k(x) w + c(x) dw/dt + m d2w/dt2 = sum_j R_j delta(x - s_j)
+//! ```
+//!
+//! Consistent mass, consistent foundation stiffness and damping (`∫ N^T N` over each
+//! piecewise-constant foundation segment, exactly integrated even where a segment boundary
+//! falls inside an element), Kelvin–Voigt rail damping `mu EJ K_bending`. Clamped ends hold
+//! `w` and `w'`, pinned ends `w`. Element DOFs `[w1, w1', w2, w2']`.
+
+use crate::banded::SymBand;
+use crate::shape::{hermite, locate};
+use crate::track::{PointLoad, RailPoint, TrackModel, TrackMotion, MAX_POINT_DOFS};
+use crate::CoreError;
+
+pub const HALF_BANDWIDTH: usize = 3;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boundary {
+    /// `w = w' = 0` at both ends.
+    Clamped,
+    /// `w = 0` at both ends.
+    Pinned,
+}
+
+/// Foundation stiffness and damping per unit length on `[start, end)` [m, N/m², N s/m²].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FoundationSegment {
+    pub start: f64,
+    pub end: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+/// What defines a Winkler track: the beam, its mesh, its foundation and its ends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WinklerSpec {
+    pub length: f64,
+    pub n_elements: usize,
+    /// `EJ` of the track beam [N m²].
+    pub bending_stiffness: f64,
+    /// `m` of the track beam [kg/m].
+    pub mass_per_length: f64,
+    /// Kelvin–Voigt retardation time `mu` [s].
+    pub retardation_time: f64,
+    /// Segments in order, tiling `[0, length]`.
+    pub foundation: Vec<FoundationSegment>,
+    pub boundary: Boundary,
+}
+
+/// The most elements a track may have (a 1,000 km line at 0.1 m elements).
+pub const MAX_ELEMENTS: usize = 10_000_000;
+
+/// The assembled beam.
+#[derive(Clone, Debug)]
+pub struct WinklerBeam {
+    pub spec: WinklerSpec,
+    pub element_length: f64,
+    pub mass: SymBand,
+    pub damping: SymBand,
+    pub stiffness: SymBand,
+    /// `[w, w']` free-DOF index of every node, -1 where constrained.
+    pub node_dofs: Vec<[i64; 2]>,
+    /// Foundation stiffness and damping matrices `∫ k N^T N`, `∫ c N^T N` of each element
+    /// (row-major 4 x 4), which differ from element to element.
+    foundation_k: Vec<[f64; 16]>,
+    foundation_c: Vec<[f64; 16]>,
+    /// Moment recovery of every node as one row over its element's DOFs: coefficients of
+    /// `u` (4), `v` (4) and `a` (4), the element's first free DOF when its four DOFs are
+    /// consecutive (`usize::MAX` otherwise), and the DOFs (constrained ones with a zero row).
+    moment_rows: Vec<([f64; 12], usize, [usize; 4])>,
+}
+
+/// `EJ / l^3 [[12, 6l, -12, 6l], [6l, 4l², -6l, 2l²], [-12, -6l, 12, -6l], [6l, 2l², -6l, 4l²]]`.
+pub fn element_bending_stiffness(l: f64, ej: f64) -> [f64; 16] {
+    let c = ej / (l * l * l);
+    let (a, b) = (6.0 * l, l * l);
+    [12.0, a, -12.0, a, a, 4.0 * b, -a, 2.0 * b, -12.0, -a, 12.0, -a, a, 2.0 * b, -a, 4.0 * b].map(|x| c * x)
+}
+
+/// `m l / 420 [[156, 22l, 54, -13l], [22l, 4l², 13l, -3l²], [54, 13l, 156, -22l], [-13l, -3l², -22l, 4l²]]`.
+pub fn element_consistent_mass(l: f64, m: f64) -> [f64; 16] {
+    let c = m * l / 420.0;
+    let b = l * l;
+    [156.0, 22.0 * l, 54.0, -13.0 * l, 22.0 * l, 4.0 * b, 13.0 * l, -3.0 * b, 54.0, 13.0 * l, 156.0, -22.0 * l, -13.0 * l, -3.0 * b, -22.0 * l, 4.0 * b].map(|x| c * x)
+}
+
+/// `∫_a^b N^T N dx` over the local sub-interval `[a, b]` of an element of length `l`
+/// (4-point Gauss–Legendre: exact for the degree-6 products).
+pub fn shape_integral(l: f64, a: f64, b: f64) -> [f64; 16] {
+    const X: [f64; 4] = [-0.861_136_311_594_052_6, -0.339_981_043_584_856_3, 0.339_981_043_584_856_3, 0.861_136_311_594_052_6];
+    const W: [f64; 4] = [0.347_854_845_137_453_9, 0.652_145_154_862_546_1, 0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
+    let mut out = [0.0; 16];
+    for q in 0..4 {
+        let x = a + (b - a) * 0.5 * (X[q] + 1.0);
+        let n = hermite(x / l, l).n;
+        let w = 0.5 * W[q] * (b - a);
+        for i in 0..4 {
+            for j in 0..4 {
+                out[i * 4 + j] += w * n[i] * n[j];
+            }
+        }
+    }
+    out
+}
+
+impl WinklerSpec {
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let bad = |name: &str, msg: String| Err(CoreError::input(name, msg));
+        if !(self.length > 0.0 && self.length.is_finite()) {
+            return bad("track.length", format!("{} must be positive and finite", self.length));
+        }
+        if self.n_elements == 0 || self.n_elements > MAX_ELEMENTS {
+            return bad("track.n_elements", format!("{} must be between 1 and {MAX_ELEMENTS}", self.n_elements));
+        }
+        if self.boundary == Boundary::Clamped && self.n_elements < 2 {
+            return bad("track.n_elements", "a clamped track needs at least 2 elements (one element has no free DOF)".into());
+        }
+        for (name, x) in [("track.bending_stiffness", self.bending_stiffness), ("track.mass_per_length", self.mass_per_length)] {
+            if !(x > 0.0 && x.is_finite()) {
+                return bad(name, format!("{x} must be positive and finite"));
+            }
+        }
+        if !(self.retardation_time >= 0.0 && self.retardation_time.is_finite()) {
+            return bad("track.retardation_time", format!("{} must be >= 0 and finite", self.retardation_time));
+        }
+        if self.foundation.is_empty() {
+            return bad("track.foundation", "needs at least one segment".into());
+        }
+        let tol = 1e-9 * self.length;
+        let mut expected = 0.0;
+        for (i, s) in self.foundation.iter().enumerate() {
+            let ok = s.end > s.start && (s.start - expected).abs() <= tol && s.stiffness >= 0.0 && s.damping >= 0.0;
+            if !(ok && s.stiffness.is_finite() && s.damping.is_finite()) {
+                return bad(&format!("track.foundation[{i}]"), format!("{s:?}: segments must tile [0, length] in order with finite k, c >= 0"));
+            }
+            expected = s.end;
+        }
+        if (expected - self.length).abs() > tol {
+            return bad("track.foundation", format!("ends at {expected} m, not at the track length {} m", self.length));
+        }
+        Ok(())
+    }
+}
+
+impl WinklerBeam {
+    /// Assemble the banded matrices over the free DOFs (O(n_elements)).
+    pub fn assemble(spec: WinklerSpec) -> Result<Self, CoreError> {
+        spec.validate()?;
+        let n_el = spec.n_elements;
+        let l = spec.length / n_el as f64;
+        let n_nodes = n_el + 1;
+        let mut node_dofs = vec![[0i64; 2]; n_nodes];
+        let mut next = 0i64;
+        for (i, d) in node_dofs.iter_mut().enumerate() {
+            let end = i == 0 || i == n_nodes - 1;
+            d[0] = if end { -1 } else { next };
+            if !end {
+                next += 1;
+            }
+            let rot_fixed = end && spec.boundary == Boundary::Clamped;
+            d[1] = if rot_fixed { -1 } else { next };
+            if !rot_fixed {
+                next += 1;
+            }
+        }
+        let n = next as usize;
+        let p = HALF_BANDWIDTH;
+        let (mut mass, mut damping, mut stiffness) = (SymBand::zeros(n, p), SymBand::zeros(n, p), SymBand::zeros(n, p));
+        let kb = element_bending_stiffness(l, spec.bending_stiffness);
+        let me = element_consistent_mass(l, spec.mass_per_length);
+        let unit = element_consistent_mass(l, 1.0); // ∫ N^T N over a whole element
+        let mu = spec.retardation_time;
+        let mut foundation_k = Vec::with_capacity(n_el);
+        let mut foundation_c = Vec::with_capacity(n_el);
+        let mut seg0 = 0;
+        for e in 0..n_el {
+            let (x0, x1) = (e as f64 * l, (e + 1) as f64 * l);
+            let (mut kf, mut cf) = ([0.0; 16], [0.0; 16]);
+            while seg0 + 1 < spec.foundation.len() && spec.foundation[seg0].end <= x0 {
+                seg0 += 1;
+            }
+            for s in &spec.foundation[seg0..] {
+                if s.start >= x1 {
+                    break;
+                }
+                let (a, b) = (s.start.max(x0), s.end.min(x1));
+                if b <= a + 1e-12 * l {
+                    continue;
+                }
+                let integral = if a <= x0 + 1e-12 * l && b >= x1 - 1e-12 * l { unit } else { shape_integral(l, a - x0, b - x0) };
+                for k in 0..16 {
+                    kf[k] += s.stiffness * integral[k];
+                    cf[k] += s.damping * integral[k];
+                }
+            }
+            let d = [node_dofs[e][0], node_dofs[e][1], node_dofs[e + 1][0], node_dofs[e + 1][1]];
+            for a in 0..4 {
+                if d[a] < 0 {
+                    continue;
+                }
+                for b in 0..4 {
+                    if d[b] < 0 || d[b] > d[a] {
+                        continue;
+                    }
+                    let (i, j) = (d[a] as usize, d[b] as usize);
+                    let slot = i * (p + 1) + (j + p - i);
+                    let k = a * 4 + b;
+                    mass.data[slot] += me[k];
+                    damping.data[slot] += cf[k] + mu * kb[k];
+                    stiffness.data[slot] += kb[k] + kf[k];
+                }
+            }
+            foundation_k.push(kf);
+            foundation_c.push(cf);
+        }
+        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, node_dofs, foundation_k, foundation_c, moment_rows: Vec::new() };
+        beam.moment_rows = (0..n_nodes).map(|node| beam.moment_row(node)).collect();
+        Ok(beam)
+    }
+
+    /// The recovery row of a node (see [`Self::recovered_moment`]).
+    fn moment_row(&self, node: usize) -> ([f64; 12], usize, [usize; 4]) {
+        let n_el = self.spec.n_elements;
+        let (e, row, sign) = if node < n_el { (node, 1, 1.0) } else { (n_el - 1, 3, -1.0) };
+        let [k, c, m] = self.element_matrices(e);
+        let d = self.element_dofs(e);
+        let mut coef = [0.0; 12];
+        let mut dofs = [0usize; 4];
+        for b in 0..4 {
+            if d[b] >= 0 {
+                dofs[b] = d[b] as usize;
+                coef[b] = sign * k[row * 4 + b];
+                coef[4 + b] = sign * c[row * 4 + b];
+                coef[8 + b] = sign * m[row * 4 + b];
+            }
+        }
+        let consecutive = (0..4).all(|b| d[b] == d[0] + b as i64) && d[0] >= 0;
+        (coef, if consecutive { d[0] as usize } else { usize::MAX }, dofs)
+    }
+
+    pub fn n_elements(&self) -> usize {
+        self.spec.n_elements
+    }
+
+    /// Free-DOF indices `[w1, w1', w2, w2']` of element `e`, -1 where constrained.
+    pub fn element_dofs(&self, e: usize) -> [i64; 4] {
+        let (a, b) = (self.node_dofs[e], self.node_dofs[e + 1]);
+        [a[0], a[1], b[0], b[1]]
+    }
+
+    /// Stiffness, damping and mass matrices of element `e` (row-major 4 x 4).
+    pub fn element_matrices(&self, e: usize) -> [[f64; 16]; 3] {
+        let l = self.element_length;
+        let kb = element_bending_stiffness(l, self.spec.bending_stiffness);
+        let me = element_consistent_mass(l, self.spec.mass_per_length);
+        let mu = self.spec.retardation_time;
+        let mut k = kb;
+        let mut c = [0.0; 16];
+        for i in 0..16 {
+            k[i] += self.foundation_k[e][i];
+            c[i] = self.foundation_c[e][i] + mu * kb[i];
+        }
+        [k, c, me]
+    }
+
+    /// Bending moment at `node` from the equilibrium of one adjacent element: the end forces
+    /// `K_e u_e + C_e v_e + M_e a_e - (wheel forces on the element)` are what the rest of the
+    /// beam applies to it; the rotation component at an element's left end is the moment
+    /// there (minus it at a right end). Both neighbours give the same value (their sum is the
+    /// assembled rotation equation of the node); at a clamped end it is the reaction. This
+    /// converges far faster than `-EJ w''` of cubic elements under a point load.
+    fn recovered_moment(&self, node: usize, m: TrackMotion<'_>, loads: &[PointLoad]) -> f64 {
+        let n_el = self.spec.n_elements;
+        let (e, row, sign) = if node < n_el { (node, 1, 1.0) } else { (n_el - 1, 3, -1.0) };
+        let (c, _, dofs) = &self.moment_rows[node];
+        let f: f64 = (0..4).map(|b| c[b] * m.u[dofs[b]] + c[4 + b] * m.v[dofs[b]] + c[8 + b] * m.a[dofs[b]]).sum();
+        f - sign * self.load_share(e, row, loads)
+    }
+
+    /// `sum N_row(x_j) F_j` over the loads on element `e` (the full shape function: at a clamped
+    /// end the load's moment is part of the reaction).
+    #[inline]
+    fn load_share(&self, e: usize, row: usize, loads: &[PointLoad]) -> f64 {
+        let mut s = 0.0;
+        for p in loads {
+            if let Some((ep, xi)) = locate(p.x, self.element_length, self.spec.n_elements) {
+                if ep == e {
+                    s += hermite(xi, self.element_length).n[row] * p.force;
+                }
+            }
+        }
+        s
+    }
+
+    /// The node of position `x`, if `x` is (to round-off) on one.
+    fn node_at(&self, x: f64) -> Option<usize> {
+        let r = x / self.element_length;
+        let k = r.round();
+        ((r - k).abs() < 1e-9 && k >= 0.0 && k as usize <= self.spec.n_elements).then_some(k as usize)
+    }
+}
+
+impl TrackModel for WinklerBeam {
+    fn n_dof(&self) -> usize {
+        self.mass.n
+    }
+    fn mass(&self) -> &SymBand {
+        &self.mass
+    }
+    fn damping(&self) -> &SymBand {
+        &self.damping
+    }
+    fn stiffness(&self) -> &SymBand {
+        &self.stiffness
+    }
+
+    fn dof_position(&self, dof: usize) -> f64 {
+        // two DOFs per node except at constrained ends: search the (monotone) node map
+        let (mut lo, mut hi) = (0usize, self.node_dofs.len() - 1);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            let top = self.node_dofs[mid][1].max(self.node_dofs[mid][0]);
+            if top < dof as i64 {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo as f64 * self.element_length
+    }
+
+    fn rail_point(&self, x: f64) -> RailPoint {
+        let Some((e, xi)) = locate(x, self.element_length, self.spec.n_elements) else {
+            return RailPoint::rigid(x);
+        };
+        let s = hermite(xi, self.element_length);
+        let dofs = self.element_dofs(e);
+        let mut p = RailPoint::rigid(x);
+        for k in 0..4 {
+            if dofs[k] >= 0 {
+                let i = p.len;
+                debug_assert!(i < MAX_POINT_DOFS);
+                p.dofs[i] = dofs[k] as usize;
+                p.n[i] = s.n[k];
+                p.dn[i] = s.dn[k];
+                p.ddn[i] = s.ddn[k];
+                p.len += 1;
+            }
+        }
+        p
+    }
+
+    fn extent(&self) -> (f64, f64) {
+        (0.0, self.spec.length)
+    }
+
+    fn node_positions(&self) -> Vec<f64> {
+        (0..=self.spec.n_elements).map(|i| i as f64 * self.element_length).collect()
+    }
+
+    fn nodal_displacements(&self, u: &[f64], out: &mut [f64]) {
+        for (o, d) in out.iter_mut().zip(&self.node_dofs) {
+            *o = if d[0] >= 0 { u[d[0] as usize] } else { 0.0 };
+        }
+    }
+
+    fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64]) {
+        let n_el = self.spec.n_elements;
+        let l = self.element_length;
+        dispatch!(nm_avx, for (o, (c, first, dofs)) in out.iter_mut().zip(&self.moment_rows) {
+            *o = if *first != usize::MAX {
+                let (u, v, a) = (&m.u[*first..*first + 4], &m.v[*first..*first + 4], &m.a[*first..*first + 4]);
+                let mut s = 0.0;
+                for b in 0..4 {
+                    s += c[b] * u[b] + c[4 + b] * v[b] + c[8 + b] * a[b];
+                }
+                s
+            } else {
+                (0..4).map(|b| c[b] * m.u[dofs[b]] + c[4 + b] * m.v[dofs[b]] + c[8 + b] * m.a[dofs[b]]).sum()
+            };
+        });
+        for p in loads {
+            if let Some((e, xi)) = locate(p.x, l, n_el) {
+                let n = hermite(xi, l).n;
+                out[e] -= n[1] * p.force;
+                if e == n_el - 1 {
+                    out[n_el] += n[3] * p.force;
+                }
+            }
+        }
+    }
+
+    fn moment_at(&self, x: f64, m: TrackMotion<'_>, loads: &[PointLoad]) -> f64 {
+        if let Some(node) = self.node_at(x) {
+            return self.recovered_moment(node, m, loads);
+        }
+        // between nodes: -EJ (w'' + mu w_t'')
+        let p = self.rail_point(x);
+        -self.spec.bending_stiffness * (p.interpolate(m.u).2 + self.spec.retardation_time * p.interpolate(m.v).2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::banded::BandCholesky;
+
+    fn spec(n_el: usize, k: f64, boundary: Boundary) -> WinklerSpec {
+        WinklerSpec {
+            length: n_el as f64 * 0.5,
+            n_elements: n_el,
+            bending_stiffness: 1.28e7,
+            mass_per_length: 120.0,
+            retardation_time: 1e-4,
+            foundation: vec![FoundationSegment { start: 0.0, end: n_el as f64 * 0.25, stiffness: k, damping: 1e5 }, FoundationSegment { start: n_el as f64 * 0.25, end: n_el as f64 * 0.5, stiffness: 2.0 * k, damping: 2e5 }],
+            boundary,
+        }
+    }
+
+    #[test]
+    fn static_point_load_on_a_clamped_beam_is_exact() {
+        // no foundation: a clamped-clamped beam under P at a: w(a) = P a^3 b^3 / (3 EJ L^3)
+        let mut s = spec(10, 0.0, Boundary::Clamped);
+        for f in &mut s.foundation {
+            f.stiffness = 0.0;
+        }
+        let beam = WinklerBeam::assemble(s.clone()).unwrap();
+        let a = 1.5; // on a node: cubic elements give the exact nodal solution
+        let p = beam.rail_point(a);
+        let mut rhs = vec![0.0; beam.n_dof()];
+        p.spread(1e5, &mut rhs);
+        BandCholesky::factor(&beam.stiffness, "K").unwrap().solve_in_place(&mut rhs);
+        let (l, b) = (s.length, s.length - a);
+        let exact = 1e5 * a.powi(3) * b.powi(3) / (3.0 * s.bending_stiffness * l.powi(3));
+        assert!((p.value(&rhs) - exact).abs() < 1e-10 * exact, "{} vs {exact}", p.value(&rhs));
+    }
+
+    #[test]
+    fn dof_layout_and_positions() {
+        let beam = WinklerBeam::assemble(spec(8, 1e8, Boundary::Clamped)).unwrap();
+        assert_eq!(beam.n_dof(), 2 * 7);
+        for d in 0..beam.n_dof() {
+            assert!((beam.dof_position(d) - (d / 2 + 1) as f64 * 0.5).abs() < 1e-12);
+        }
+        let pinned = WinklerBeam::assemble(spec(8, 1e8, Boundary::Pinned)).unwrap();
+        assert_eq!(pinned.n_dof(), 2 * 7 + 2);
+        assert_eq!(pinned.dof_position(0), 0.0);
+        assert_eq!(pinned.dof_position(pinned.n_dof() - 1), 4.0);
+        assert!(!beam.rail_point(-0.1).on_track() && beam.rail_point(0.0).on_track());
+        assert_eq!(beam.rail_point(0.2).len, 2); // left node fully clamped
+    }
+
+    #[test]
+    fn nodal_moments_agree_with_the_single_node_recovery_and_both_neighbours() {
+        let beam = WinklerBeam::assemble(spec(12, 1e8, Boundary::Clamped)).unwrap();
+        let n = beam.n_dof();
+        let u: Vec<f64> = (0..n).map(|i| 1e-4 * ((i as f64) * 0.7).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 0.3).cos()).collect();
+        let a: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.9).sin()).collect();
+        let m = TrackMotion { u: &u, v: &v, a: &a };
+        let loads = [PointLoad { x: 1.3, force: 1e5 }, PointLoad { x: 5.9, force: 7e4 }];
+        let mut all = vec![0.0; 13];
+        beam.nodal_moments(m, &loads, &mut all);
+        for node in 0..=12 {
+            let one = beam.moment_at(node as f64 * 0.5, m, &loads);
+            assert!((one - all[node]).abs() < 1e-9 * all.iter().fold(1.0f64, |s, x| s.max(x.abs())), "{node}: {one} vs {}", all[node]);
+        }
+    }
+}

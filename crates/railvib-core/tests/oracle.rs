@@ -1,0 +1,264 @@
+//! The core against independent formulations: a dense coupled system per step (Newmark,
+//! HHT-α, generalized-α), the closed-form response of a two-DOF oscillator (Zhai's scheme),
+//! and the stepper seam (a caller-owned state stepped by hand equals the driver's run).
+
+use railvib_core::dense;
+use railvib_core::shape::{hermite, locate};
+use railvib_core::*;
+
+const Q: f64 = 3000.0;
+const K_C: f64 = 2.0e7;
+const D_C: f64 = 5.0e2;
+const M_W: f64 = 30.0;
+
+/// A 4-element clamped beam (6 free DOFs) with a 1-DOF mass riding on a visco-elastic
+/// contact spring.
+fn tiny_problem(n_steps: usize) -> Problem {
+    let spec = WinklerSpec {
+        length: 2.0,
+        n_elements: 4,
+        bending_stiffness: 1.0e5,
+        mass_per_length: 50.0,
+        retardation_time: 0.0,
+        foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e6, damping: 2.0e3 }],
+        boundary: Boundary::Clamped,
+    };
+    let track = WinklerBeam::assemble(spec).unwrap();
+    let vehicles = Vehicles { block_sizes: vec![1], mass: vec![M_W], damping: vec![0.0], stiffness: vec![0.0] };
+    let wheels = vec![Wheel { offset: 0.0, dof: Some(0), static_load: Q, law: ContactLaw::Linear { stiffness: K_C, damping: D_C, static_load: Q, one_sided: false } }];
+    let output = OutputPlan { every: 1, sections: vec![0.75, 1.0], field_every: 0, record_vehicles: true, envelopes: true };
+    let solver = SolverSettings { newton_tol: 1e-12, newton_max_iter: 10, divergence_limit: 1.0 };
+    Problem::new(Box::new(track), vehicles, wheels, TrainMotion { speed: 15.0, lead_start: -0.1 }, output, solver, n_steps).unwrap()
+}
+
+/// The same model as one dense system per step: unknowns `[track DOFs..., wheel]`, the
+/// contact spring and damper written into K and C at the wheel's position, and the α-family
+/// equilibrium `(1-am) M a1 + am M a0 + (1-af)(C1 v1 + K1 u1) + af (C0 v0 + K0 u0) = (1-af) F1 + af F0`.
+fn dense_reference(p: &Problem, dt: f64, set: &AlphaSet) -> Vec<f64> {
+    let t = p.track.as_ref();
+    let nt = t.n_dof();
+    let n = nt + 1;
+    let v = p.motion.speed;
+    let (am, af) = (set.alpha_m, set.alpha_f);
+    let system = |time: f64| {
+        let s = p.motion.lead_start + v * time;
+        let (mut nv, mut dnv) = (vec![0.0; n], vec![0.0; n]);
+        if let Some((e, xi)) = locate(s, 0.5, 4) {
+            let sh = hermite(xi, 0.5);
+            // clamped 4-element beam: node k (1..=3) has DOFs 2(k-1), 2(k-1)+1
+            for a in 0..4 {
+                let node = e + a / 2;
+                if (1..=3).contains(&node) {
+                    let d = 2 * (node - 1) + a % 2;
+                    nv[d] += sh.n[a];
+                    dnv[d] += sh.dn[a];
+                }
+            }
+        }
+        let (mut mm, mut cc, mut kk) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        for i in 0..nt {
+            for j in 0..nt {
+                mm[i * n + j] = t.mass().get(i, j);
+                cc[i * n + j] = t.damping().get(i, j);
+                kk[i * n + j] = t.stiffness().get(i, j);
+            }
+        }
+        mm[n * n - 1] = M_W;
+        // R - Q = k (V - N.w) + d (V' - N.w' - v N'.w): on the rail +N (R - Q), on the wheel -(R - Q)
+        let mut g = vec![0.0; n];
+        for i in 0..nt {
+            g[i] = -nv[i];
+        }
+        g[nt] = 1.0;
+        for a in 0..n {
+            for b in 0..n {
+                kk[a * n + b] += g[a] * (K_C * g[b] - D_C * v * if b < nt { dnv[b] } else { 0.0 });
+                cc[a * n + b] += g[a] * D_C * g[b];
+            }
+        }
+        let f: Vec<f64> = (0..n).map(|i| Q * nv[i]).collect();
+        (mm, cc, kk, f, nv, dnv)
+    };
+    let mv = |a: &[f64], x: &[f64]| -> Vec<f64> { (0..n).map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum()).collect() };
+    let (mut u, mut ud, mut udd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // a(0) from equilibrium: on rigid track at t = 0 everything is at rest
+    let mut forces = vec![Q];
+    for step in 1..=p.n_steps {
+        let (m0, c0, k0, f0, _, _) = system((step - 1) as f64 * dt);
+        let (m1, c1, k1, f1, nv, dnv) = system(step as f64 * dt);
+        let _ = m0;
+        // u1 unknown; a1 = a0c (u1 - u) - a2 ud - a3 udd, v1 = a1c (u1 - u) - a4 ud - a5 udd
+        let (ha, hv): (Vec<f64>, Vec<f64>) = (0..n).map(|i| set_hist(set, u[i], ud[i], udd[i])).unzip();
+        let mut lhs = vec![0.0; n * n];
+        for i in 0..n * n {
+            lhs[i] = (1.0 - am) * set.a0 * m1[i] + (1.0 - af) * (set.a1 * c1[i] + k1[i]);
+        }
+        let (mha, chv, c0v, k0u, m1a) = (mv(&m1, &ha), mv(&c1, &hv), mv(&c0, &ud), mv(&k0, &u), mv(&m1, &udd));
+        let mut rhs: Vec<f64> = (0..n).map(|i| (1.0 - af) * f1[i] + af * f0[i] - (1.0 - am) * mha[i] - am * m1a[i] - (1.0 - af) * chv[i] - af * (c0v[i] + k0u[i])).collect();
+        let mut piv = vec![0; n];
+        let mut work = vec![0.0; n];
+        dense::lu_factor(&mut lhs, n, &mut piv).unwrap();
+        dense::lu_solve(&lhs, n, &piv, &mut rhs, &mut work);
+        for i in 0..n {
+            let a_new = set.a0 * rhs[i] + ha[i];
+            ud[i] = set.a1 * rhs[i] + hv[i];
+            udd[i] = a_new;
+            u[i] = rhs[i];
+        }
+        let w: f64 = (0..nt).map(|i| nv[i] * u[i]).sum();
+        let wd: f64 = (0..nt).map(|i| nv[i] * ud[i] + v * dnv[i] * u[i]).sum();
+        forces.push(Q + K_C * (u[nt] - w) + D_C * (ud[nt] - wd));
+    }
+    forces
+}
+
+fn set_hist(s: &AlphaSet, u: f64, v: f64, a: f64) -> (f64, f64) {
+    s.newmark_history(u, v, a)
+}
+
+fn run(p: &Problem, integrator: &Integrator) -> Output {
+    simulate(p, integrator, &InitialState::default(), Hooks::default()).unwrap()
+}
+
+#[test]
+fn every_implicit_member_matches_the_dense_coupled_system() {
+    let p = tiny_problem(120);
+    let dt = 2e-4;
+    for set in [AlphaSet::newmark(dt, 0.25, 0.5).unwrap(), AlphaSet::newmark(dt, 0.3025, 0.6).unwrap(), AlphaSet::hht(dt, -0.2).unwrap(), AlphaSet::generalized_alpha(dt, 0.5).unwrap()] {
+        let out = run(&p, &Integrator::Implicit(set));
+        let reference = dense_reference(&p, dt, &set);
+        let force = out.data("contact_force");
+        for step in 0..=p.n_steps {
+            assert!((force[step] - reference[step]).abs() < 1e-9 * Q, "{set:?} step {step}: {} vs {}", force[step], reference[step]);
+        }
+        assert!(force.iter().any(|&f| (f - Q).abs() > 30.0), "the run must be dynamic");
+    }
+}
+
+#[test]
+fn generalized_alpha_with_unit_spectral_radius_is_average_acceleration() {
+    let p = tiny_problem(400);
+    let dt = 2e-4;
+    let a = run(&p, &Integrator::Implicit(AlphaSet::newmark(dt, 0.25, 0.5).unwrap()));
+    let b = run(&p, &Integrator::Implicit(AlphaSet::generalized_alpha(dt, 1.0).unwrap()));
+    for name in ["contact_force", "wheel_displacement", "section_moment", "node_moment_max"] {
+        let (x, y) = (a.data(name), b.data(name));
+        let scale = x.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (u, w) in x.iter().zip(y) {
+            assert!((u - w).abs() <= 1e-9 * scale, "{name}: {u} vs {w}");
+        }
+    }
+}
+
+#[test]
+fn a_state_stepped_by_the_caller_equals_the_driver_and_restarts_exactly() {
+    let p = tiny_problem(200);
+    let integrator = Integrator::Implicit(AlphaSet::hht(2e-4, -0.1).unwrap());
+    let whole = run(&p, &integrator);
+    let mut stepper = stepper_for(&p, &integrator).unwrap();
+    let mut state = State::initial(&p, &InitialState::default()).unwrap();
+    let mut saved = None;
+    for _ in 0..p.n_steps {
+        stepper.step(&mut state).unwrap();
+        if state.step == 100 {
+            saved = Some(state.clone());
+        }
+    }
+    let force = whole.data("contact_force");
+    assert_eq!(state.contact_force[0] + Q, force[p.n_steps]);
+    // a fresh stepper from the saved state ends in the same state, bit for bit
+    let mut again = saved.unwrap();
+    let mut other = stepper_for(&p, &integrator).unwrap();
+    while again.step < p.n_steps {
+        other.step(&mut again).unwrap();
+    }
+    assert_eq!(again, state);
+}
+
+/// Two masses on springs, `m1 x1'' + (k1 + k2) x1 - k2 x2 = 0`, `m2 x2'' - k2 x1 + k2 x2 = 0`,
+/// as one vehicle block with no wheel on the track: free vibration from an initial velocity
+/// against the closed-form modal solution.
+fn two_dof(n_steps: usize, dt_scale: f64) -> (Problem, f64, impl Fn(f64) -> [f64; 2]) {
+    let (m1, m2, k1, k2) = (2.0, 1.0, 400.0, 300.0);
+    // a soft, heavy track that the explicit scheme can step at these time steps
+    let spec = WinklerSpec { length: 2.0, n_elements: 4, bending_stiffness: 1.0e3, mass_per_length: 500.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e3, damping: 0.0 }], boundary: Boundary::Clamped };
+    let vehicles = Vehicles { block_sizes: vec![2], mass: vec![m1, 0.0, 0.0, m2], damping: vec![0.0; 4], stiffness: vec![k1 + k2, -k2, -k2, k2] };
+    let output = OutputPlan { every: 1, sections: vec![], field_every: 0, record_vehicles: true, envelopes: false };
+    let p = Problem::new(Box::new(WinklerBeam::assemble(spec).unwrap()), vehicles, vec![], TrainMotion { speed: 0.0, lead_start: 0.0 }, output, SolverSettings::default(), n_steps).unwrap();
+    // modes of K x = w^2 M x
+    let (a, b, c) = (m1 * m2, -(m1 * k2 + m2 * (k1 + k2)), k1 * k2);
+    let disc = (b * b - 4.0 * a * c).sqrt();
+    let w2 = [(-b - disc) / (2.0 * a), (-b + disc) / (2.0 * a)];
+    let modes: Vec<[f64; 2]> = w2.iter().map(|&l| [1.0, ((k1 + k2) - l * m1) / k2]).collect();
+    // initial velocity [1, 0]: x(t) = sum_i phi_i (phi_i^T M v0 / phi_i^T M phi_i) sin(w_i t) / w_i
+    let closed = move |t: f64| {
+        let mut x = [0.0; 2];
+        for i in 0..2 {
+            let phi = modes[i];
+            let q = phi[0] * m1 * 1.0 / (phi[0] * phi[0] * m1 + phi[1] * phi[1] * m2);
+            let w = w2[i].sqrt();
+            for k in 0..2 {
+                x[k] += phi[k] * q * (w * t).sin() / w;
+            }
+        }
+        x
+    };
+    (p, 1e-3 * dt_scale, closed)
+}
+
+#[test]
+fn zhai_matches_the_two_dof_closed_form_with_second_order() {
+    let mut errs = Vec::new();
+    for k in 0..3 {
+        let scale = 0.5f64.powi(k);
+        let (p0, dt, closed) = two_dof(0, scale);
+        let n = (1.0 / dt).round() as usize;
+        let p = Problem { n_steps: n, ..p0 };
+        let init = InitialState { vehicle_v: vec![1.0, 0.0], ..Default::default() };
+        let out = simulate(&p, &Integrator::Zhai(Zhai::new(dt, 0.5, 0.5).unwrap()), &init, Hooks::default()).unwrap();
+        let x = out.data("vehicle_displacement");
+        let mut err: f64 = 0.0;
+        for r in 0..=n {
+            let e = closed(r as f64 * dt);
+            err = err.max((x[2 * r] - e[0]).abs()).max((x[2 * r + 1] - e[1]).abs());
+        }
+        errs.push(err);
+    }
+    assert!(errs[2] < 2e-5, "{errs:?}"); // amplitude about 0.05 m
+    let order = (errs[1] / errs[2]).log2();
+    assert!((order - 2.0).abs() < 0.15, "{errs:?}");
+}
+
+#[test]
+fn zhai_refuses_a_time_step_above_its_stability_limit() {
+    let p = tiny_problem(10);
+    match simulate(&p, &Integrator::Zhai(Zhai::new(1e-3, 0.5, 0.5).unwrap()), &InitialState::default(), Hooks::default()) {
+        Err(CoreError::Input { name, message }) => assert!(name == "solver.time_step" && message.contains("stability limit"), "{message}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn zhai_follows_the_implicit_run_of_the_coupled_problem() {
+    // both second order: at a step well below the stability limit they agree closely
+    let dt = 2e-6;
+    let p = Problem { n_steps: 12000, ..tiny_problem(0) };
+    let zhai = run(&p, &Integrator::Zhai(Zhai::new(dt, 0.5, 0.5).unwrap()));
+    let newmark = run(&p, &Integrator::Implicit(AlphaSet::newmark(dt, 0.25, 0.5).unwrap()));
+    let (a, b) = (zhai.data("contact_force"), newmark.data("contact_force"));
+    let dyn_max = b.iter().fold(0.0f64, |s, f| s.max((f - Q).abs()));
+    let diff = a.iter().zip(b).fold(0.0f64, |s, (x, y)| s.max((x - y).abs()));
+    assert!(dyn_max > 30.0 && diff < 1e-2 * dyn_max, "{diff} of {dyn_max}");
+}
+
+#[test]
+fn bad_inputs_are_rejected_with_the_argument_name() {
+    let p = tiny_problem(10);
+    let mut output = p.output.clone();
+    output.sections = vec![5.0];
+    let Problem { track, vehicles, wheels, motion, solver, .. } = p;
+    match Problem::new(track, vehicles, wheels, motion, output, solver, 10) {
+        Err(CoreError::Input { name, .. }) => assert_eq!(name, "output.sections"),
+        other => panic!("{:?}", other.err()),
+    }
+}
