@@ -11,6 +11,7 @@ step carries the full contact coupling, and run a fixed number of steps.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -47,6 +48,59 @@ def row(label, case, repeat):
         "us_per_dof_step": 1e6 * t / res.n_steps / res.n_dof,
         "newton_iterations_per_step": res.newton_iterations / res.n_steps,
     }
+
+
+def integrator_rows(base, repeat):
+    """Each scheme of the registry on the reference case; the explicit Zhai scheme at 0.9 of
+    the stability limit the core computes for the case (it refuses the reference step)."""
+    rows = []
+    for name in railvib.SCHEMES:
+        case = base.with_overrides({"solver.scheme": name})
+        if name == "zhai":
+            try:
+                railvib.simulate(case.with_overrides({"solver.end_time": 1e-3}))
+            except railvib.CaseError as exc:
+                limit = float(str(exc).split("about ")[1].split(" s")[0])
+                case = case.with_overrides({"solver.time_step": 0.9 * limit, "output.every": max(1, round(1e-4 / (0.9 * limit)))})
+        r = row(f"integrator: {name}", case, repeat)
+        r["group"] = "integrator"
+        rows.append(r)
+    return rows
+
+
+def c_kernel_seconds(n_dof, n_steps, n_wheels, support):
+    """Build and run benchmarks/kernel.c (the minimum per-step work in plain C, -O2)."""
+    with tempfile.TemporaryDirectory() as d:
+        exe = Path(d) / "kernel"
+        subprocess.run(["cc", "-O2", "-o", str(exe), str(HERE / "kernel.c"), "-lm"], check=True, capture_output=True)
+        out = subprocess.run([str(exe), str(n_dof), str(n_steps), str(n_wheels), str(support)], check=True, capture_output=True, text=True)
+        return float(out.stdout.split()[0])
+
+
+def whole_simulate_seconds(case, repeat):
+    best = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        railvib.simulate(case)
+        t = time.perf_counter() - t0
+        best = t if best is None else min(best, t)
+    return best
+
+
+def assembly_seconds(length_km, repeat):
+    """Assembly of a Winkler track of the reference's properties, 0.5 m elements."""
+    from railvib.beam import assemble_track
+
+    base = railvib.example_case().track
+    length = 1000.0 * length_km
+    track = dataclasses.replace(base, length=length, foundation=(dataclasses.replace(base.foundation[0], start=0.0, end=length),))
+    best = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        assemble_track(track)
+        t = time.perf_counter() - t0
+        best = t if best is None else min(best, t)
+    return best
 
 
 def peak_memory_mb(law):
@@ -112,6 +166,14 @@ def main():
         r["group"] = group
         rows.append(r)
 
+    rows.extend(integrator_rows(base, args.repeat))
+
+    # the reference case side by side with the minimum per-step work in plain C
+    ref = railvib.simulate(base)
+    whole = whole_simulate_seconds(base, args.repeat)
+    kernel = c_kernel_seconds(ref.n_dof - base.train.layout().n_dof, ref.n_steps, ref.contact_force.shape[1], ref.n_dof)
+    assembly = {km: assembly_seconds(km, max(1, args.repeat // 2)) for km in ((1, 10) if args.quick else (1, 10, 100))}
+
     memory = {law: peak_memory_mb(law) for law in sorted(railvib.CONTACT_LAWS)}
     cli = cli_seconds()
 
@@ -121,12 +183,15 @@ def main():
     print("-" * len(head))
     for r in rows:
         print(f"{r['case']:28s} {r['law']:34s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f} {r['newton_iterations_per_step']:7.2f}")
+    print(f"reference case, whole railvib.simulate (assembly included): {whole:.4f} s; plain C kernel of the minimum per-step work: {kernel:.4f} s; ratio {whole / kernel:.2f}")
+    for km, t in assembly.items():
+        print(f"assembly of a {km:g} km Winkler track (0.5 m elements, {int(km * 2000)} elements): {t:.4f} s")
     for law, mb in memory.items():
         print(f"peak memory, reference case, {law}: {mb:.0f} MB")
     print(f"whole CLI run of the reference case (railvib run, incl. start-up and NetCDF): {cli:.2f} s")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
+    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
     print(f"wrote {out}")
 
 

@@ -1,8 +1,9 @@
 """railvib: vertical train–track vibrations.
 
 An Euler–Bernoulli track beam on a damped Winkler foundation (Hermite finite elements),
-trains of 10-DOF vehicles, linearized Hertz contact springs (elastic or visco-elastic) and
-Newmark time integration, after Lalewicz & Bryja (2021).
+trains of 10-DOF vehicles, linearized and nonlinear Hertz contact, and implicit (Newmark,
+HHT-alpha, generalized-alpha) or explicit (Zhai) time integration, after Lalewicz & Bryja
+(2021).
 
     >>> import railvib
     >>> case = railvib.example_case("stiffness-step")
@@ -14,6 +15,7 @@ __version__ = "0.1.0"
 
 from .case import Case, case_from_toml, example_case, load_case
 from .contact import CONTACT_LAWS, Contact
+from .integrators import SCHEMES
 from .errors import CaseError, ConvergenceError, DivergenceError, OutputError, RailvibError, SimulationError
 from .result import Result
 from .settings import Output, Solver
@@ -38,6 +40,7 @@ __all__ = [
     "Rail",
     "RailvibError",
     "Result",
+    "SCHEMES",
     "SimulationError",
     "Solver",
     "TenDofVehicle",

@@ -74,11 +74,11 @@ pub fn matvec2_dia(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [
     dia_body(a, x, b, z, y, |p, q, r| p * q + r)
 }
 
-/// `y += A x` for a banded matrix stored by diagonals.
-pub fn matvec_add_dia(a: &Diagonals, x: &[f64], y: &mut [f64]) {
-    assert!(x.len() >= a.n && y.len() >= a.n);
-    let (n, p) = (a.n, a.p);
-    dispatch!(mv_avx, {
+simd_kernel! {
+    /// `y += A x` for a banded matrix stored by diagonals.
+    pub fn matvec_add_dia(a: &Diagonals, x: &[f64], y: &mut [f64]) {
+        assert!(x.len() >= a.n && y.len() >= a.n);
+        let (n, p) = (a.n, a.p);
         for k in 0..2 * p + 1 {
             let lo = p.saturating_sub(k);
             let hi = if k > p { n - (k - p) } else { n };
@@ -91,73 +91,73 @@ pub fn matvec_add_dia(a: &Diagonals, x: &[f64], y: &mut [f64]) {
                 *yi += ai * xi;
             }
         }
-    })
+    }
 }
 
-/// Newmark history parts of every DOF: `h_a = -(a0 u + a2 v + a3 a)`, `h_v = -(a1 u + a4 v + a5 a)`.
-pub fn newmark_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64]) {
-    let n = u.len();
-    let (v, a, ha, hv) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n]);
-    dispatch!(nh_avx, {
+simd_kernel! {
+    /// Newmark history parts of every DOF: `h_a = -(a0 u + a2 v + a3 a)`, `h_v = -(a1 u + a4 v + a5 a)`.
+    pub fn newmark_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64]) {
+        let n = u.len();
+        let (v, a, ha, hv) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n]);
+        let (a0, a1, a2, a3, a4, a5) = (c.a0, c.a1, c.a2, c.a3, c.a4, c.a5);
         for i in 0..n {
-            ha[i] = -(c.a0 * u[i] + c.a2 * v[i] + c.a3 * a[i]);
-            hv[i] = -(c.a1 * u[i] + c.a4 * v[i] + c.a5 * a[i]);
+            ha[i] = -(a0 * u[i] + a2 * v[i] + a3 * a[i]);
+            hv[i] = -(a1 * u[i] + a4 * v[i] + a5 * a[i]);
         }
-    })
+    }
 }
 
-/// The α family's history terms of every DOF (see [`AlphaSet::history`]): `h_a`, `h_v` for
-/// the update and `h_M`, `h_C`, `h_K` for the right-hand side.
-#[allow(clippy::too_many_arguments)]
-pub fn alpha_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64], hm: &mut [f64], hc: &mut [f64], hk: &mut [f64]) {
-    let n = u.len();
-    let wf = c.force_weight();
-    let (cm1, cm2) = ((1.0 - c.alpha_m) / (1.0 - c.alpha_f), c.alpha_m / (1.0 - c.alpha_f));
-    let (v, a, ha, hv, hm, hc, hk) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n], &mut hm[..n], &mut hc[..n], &mut hk[..n]);
-    dispatch!(ah_avx, {
+simd_kernel! {
+    /// The α family's history terms of every DOF (see [`AlphaSet::history`]): `h_a`, `h_v` for
+    /// the update and `h_M`, `h_C`, `h_K` for the right-hand side.
+    pub fn alpha_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64], hm: &mut [f64], hc: &mut [f64], hk: &mut [f64]) {
+        let n = u.len();
+        let wf = c.force_weight();
+        let (cm1, cm2) = ((1.0 - c.alpha_m) / (1.0 - c.alpha_f), c.alpha_m / (1.0 - c.alpha_f));
+        let (a0, a1, a2, a3, a4, a5) = (c.a0, c.a1, c.a2, c.a3, c.a4, c.a5);
+        let (v, a, ha, hv, hm, hc, hk) = (&v[..n], &a[..n], &mut ha[..n], &mut hv[..n], &mut hm[..n], &mut hc[..n], &mut hk[..n]);
         for i in 0..n {
-            let x = -(c.a0 * u[i] + c.a2 * v[i] + c.a3 * a[i]);
-            let y = -(c.a1 * u[i] + c.a4 * v[i] + c.a5 * a[i]);
+            let x = -(a0 * u[i] + a2 * v[i] + a3 * a[i]);
+            let y = -(a1 * u[i] + a4 * v[i] + a5 * a[i]);
             ha[i] = x;
             hv[i] = y;
             hm[i] = cm1 * x + cm2 * a[i];
             hc[i] = y + wf * v[i];
             hk[i] = wf * u[i];
         }
-    })
+    }
 }
 
-/// With the new displacements `u` and the step's Newmark history `h_a`, `h_v`: the new
-/// accelerations `a = a0 u + h_a` and velocities `v = a1 u + h_v`. Returns the largest
-/// `|u|` (infinite if any is not finite), for the divergence check.
-pub fn alpha_update(c: &AlphaSet, u: &[f64], ha: &[f64], hv: &[f64], v: &mut [f64], a: &mut [f64]) -> f64 {
-    let n = u.len();
-    let (ha, hv, v, a) = (&ha[..n], &hv[..n], &mut v[..n], &mut a[..n]);
-    let (worst, poison) = dispatch!(au_avx, {
-        // `x > m` is false for NaN, so NaN is tracked apart (`0 * x` is NaN for NaN and inf);
-        // four independent lanes so that the reductions vectorize
-        let (mut worst, mut poison) = ([0.0f64; 4], [0.0f64; 4]);
-        let body = n / 4 * 4;
-        for i in (0..body).step_by(4) {
+simd_kernel! {
+    /// With the new displacements `u` and the step's Newmark history `h_a`, `h_v`: the new
+    /// accelerations `a = a0 u + h_a` and velocities `v = a1 u + h_v`. Returns the largest
+    /// `|u|` (infinite if any is not finite), for the divergence check.
+    pub fn alpha_update(c: &AlphaSet, u: &[f64], ha: &[f64], hv: &[f64], v: &mut [f64], a: &mut [f64]) -> f64 {
+        let n = u.len();
+        let (ha, hv, v, a) = (&ha[..n], &hv[..n], &mut v[..n], &mut a[..n]);
+        let (a0, a1) = (c.a0, c.a1);
+        for i in 0..n {
+            a[i] = a0 * u[i] + ha[i];
+            v[i] = a1 * u[i] + hv[i];
+        }
+        // the largest |u| over four lanes; `m > w` is false for NaN, so NaN is flagged apart
+        let (mut w, mut nan) = ([0.0f64; 4], [0u64; 4]);
+        let chunks = u.chunks_exact(4);
+        let tail = chunks.remainder();
+        for c in chunks {
             for l in 0..4 {
-                let x = u[i + l];
-                a[i + l] = c.a0 * x + ha[i + l];
-                v[i + l] = c.a1 * x + hv[i + l];
-                let m = x.abs();
-                worst[l] = if m > worst[l] { m } else { worst[l] };
-                poison[l] += 0.0 * x;
+                let m = c[l].abs();
+                w[l] = if m > w[l] { m } else { w[l] };
+                nan[l] |= c[l].is_nan() as u64;
             }
         }
-        for i in body..n {
-            let x = u[i];
-            a[i] = c.a0 * x + ha[i];
-            v[i] = c.a1 * x + hv[i];
-            worst[0] = if x.abs() > worst[0] { x.abs() } else { worst[0] };
-            poison[0] += 0.0 * x;
+        for &x in tail {
+            w[0] = if x.abs() > w[0] { x.abs() } else { w[0] };
+            nan[0] |= x.is_nan() as u64;
         }
-        (worst.iter().fold(0.0f64, |s, &x| if x > s { x } else { s }), poison.iter().sum::<f64>())
-    });
-    if poison == 0.0 { worst } else { f64::INFINITY }
+        let worst = w.iter().fold(0.0f64, |s, &x| if x > s { x } else { s });
+        if nan.iter().all(|&b| b == 0) { worst } else { f64::INFINITY }
+    }
 }
 
 #[cfg(test)]

@@ -18,29 +18,32 @@
 // numeric kernels read best with explicit index loops over several arrays at once
 #![allow(clippy::needless_range_loop)]
 
-/// Run `$body` with AVX2+FMA code generation when the CPU has them, else the baseline.
-macro_rules! dispatch {
-    ($avx:ident, $body:expr) => {{
-        #[cfg(target_arch = "x86_64")]
-        let fast = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
-        #[cfg(not(target_arch = "x86_64"))]
-        let fast = false;
-        if fast {
+/// Define a kernel function compiled twice: for AVX2+FMA (picked at run time when the CPU has
+/// them) and for the baseline instruction set. The body is an ordinary function of its
+/// arguments, so the compiler keeps their no-alias guarantees and vectorizes the loops.
+macro_rules! simd_kernel {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+        $(#[$m])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
+            fn body($($arg: $ty),*) $(-> $ret)? $body
             #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2,fma")]
-            unsafe fn $avx<R>(f: impl FnOnce() -> R) -> R {
-                f()
+            {
+                #[target_feature(enable = "avx2,fma")]
+                #[allow(clippy::too_many_arguments)]
+                unsafe fn avx($($arg: $ty),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                    // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                    return unsafe { avx($($arg),*) };
+                }
             }
-            #[cfg(not(target_arch = "x86_64"))]
-            unsafe fn $avx<R>(f: impl FnOnce() -> R) -> R {
-                f()
-            }
-            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            unsafe { $avx(|| $body) }
-        } else {
-            $body
+            body($($arg),*)
         }
-    }};
+    };
 }
 
 // numerics

@@ -73,19 +73,25 @@ impl Envelope {
 
     #[inline]
     fn update(&mut self, values: &[f64], t: f64) {
-        // arithmetic blends rather than branches, so that the loop vectorizes
+        envelope_update(values, t, &mut self.max, &mut self.max_time, &mut self.min, &mut self.min_time);
+    }
+}
+
+simd_kernel! {
+    /// Running extremes and their times; arithmetic blends rather than branches, so that the
+    /// loop vectorizes (`x (1 - s) + t s` is exact for `s` in {0, 1}).
+    fn envelope_update(values: &[f64], t: f64, max: &mut [f64], max_time: &mut [f64], min: &mut [f64], min_time: &mut [f64]) {
         let n = values.len();
-        let (max, max_time, min, min_time) = (&mut self.max[..n], &mut self.max_time[..n], &mut self.min[..n], &mut self.min_time[..n]);
-        dispatch!(env_avx, {
-            for (((x, mx), mt), (mn, nt)) in values.iter().zip(max.iter_mut()).zip(max_time.iter_mut()).zip(min.iter_mut().zip(min_time.iter_mut())) {
-                let up = (*x > *mx) as u8 as f64;
-                let down = (*x < *mn) as u8 as f64;
-                *mt = *mt * (1.0 - up) + t * up; // exact for up in {0, 1}
-                *nt = *nt * (1.0 - down) + t * down;
-                *mx = mx.max(*x);
-                *mn = mn.min(*x);
-            }
-        })
+        let (max, max_time, min, min_time) = (&mut max[..n], &mut max_time[..n], &mut min[..n], &mut min_time[..n]);
+        for i in 0..n {
+            let x = values[i];
+            let up = (x > max[i]) as u8 as f64;
+            let down = (x < min[i]) as u8 as f64;
+            max_time[i] = max_time[i] * (1.0 - up) + t * up;
+            min_time[i] = min_time[i] * (1.0 - down) + t * down;
+            max[i] = max[i].max(x);
+            min[i] = min[i].min(x);
+        }
     }
 }
 
@@ -100,6 +106,7 @@ pub struct Recorder<'a> {
     section_points: Vec<RailPoint>,
     loads: Vec<PointLoad>,
     nodal: Vec<f64>,
+    work: Vec<f64>,
     displacement: Option<Envelope>,
     moment: Option<Envelope>,
     min_force: Vec<f64>,
@@ -175,6 +182,7 @@ impl<'a> Recorder<'a> {
             section_points: plan.sections.iter().map(|&x| problem.track.rail_point(x)).collect(),
             loads: Vec::with_capacity(n_w),
             nodal: vec![0.0; n_nodes],
+            work: Vec::new(),
             displacement: env.then(|| Envelope::new(n_nodes)),
             moment: env.then(|| Envelope::new(n_nodes)),
             min_force: problem.wheels.iter().map(|w| w.static_load).collect(),
@@ -223,7 +231,7 @@ impl<'a> Recorder<'a> {
         if let (Some(d), Some(m)) = (&mut self.displacement, &mut self.moment) {
             p.track.nodal_displacements(&s.track.u, &mut self.nodal);
             d.update(&self.nodal, t);
-            p.track.nodal_moments(motion, &self.loads, &mut self.nodal);
+            p.track.nodal_moments(motion, &self.loads, &mut self.nodal, &mut self.work);
             m.update(&self.nodal, t);
         }
         if record {
@@ -236,7 +244,7 @@ impl<'a> Recorder<'a> {
             self.h[FIELD_U].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.u);
             self.h[FIELD_V].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.v);
             let nn = self.n_nodes;
-            p.track.nodal_moments(motion, &self.loads, &mut self.h[FIELD_M].2[r * nn..(r + 1) * nn]);
+            p.track.nodal_moments(motion, &self.loads, &mut self.h[FIELD_M].2[r * nn..(r + 1) * nn], &mut self.work);
             p.track.nodal_displacements(&s.track.u, &mut self.h[FIELD_W].2[r * nn..(r + 1) * nn]);
         }
     }

@@ -96,8 +96,9 @@ pub trait TrackModel: Send + Sync {
     fn node_positions(&self) -> Vec<f64>;
     /// Rail displacement at every node (0 at constrained ones) into `out`.
     fn nodal_displacements(&self, u: &[f64], out: &mut [f64]);
-    /// Bending moment (sagging positive) at every node, from the motion and the wheel loads.
-    fn nodal_moments(&self, motion: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64]);
+    /// Bending moment (sagging positive) at every node, from the motion and the wheel loads;
+    /// `work` is scratch space the caller keeps between calls (no allocation per step).
+    fn nodal_moments(&self, motion: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], work: &mut Vec<f64>);
     /// Bending moment at a fixed section `x`.
     fn moment_at(&self, x: f64, motion: TrackMotion<'_>, loads: &[PointLoad]) -> f64;
 }

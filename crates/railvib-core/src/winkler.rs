@@ -71,6 +71,10 @@ pub struct WinklerBeam {
     /// `u` (4), `v` (4) and `a` (4), the element's first free DOF when its four DOFs are
     /// consecutive (`usize::MAX` otherwise), and the DOFs (constrained ones with a zero row).
     moment_rows: Vec<([f64; 12], usize, [usize; 4])>,
+    /// The same rows of the nodes `0..n_elements` by coefficient (structure of arrays), over
+    /// the nodal values `(w_e, w'_e, w_{e+1}, w'_{e+1})` of `u`, `v`, `a`: the whole-track
+    /// recovery is then twelve vectorized multiply-adds.
+    moment_columns: [Vec<f64>; 12],
 }
 
 /// `EJ / l^3 [[12, 6l, -12, 6l], [6l, 4l², -6l, 2l²], [-12, -6l, 12, -6l], [6l, 2l², -6l, 4l²]]`.
@@ -216,8 +220,17 @@ impl WinklerBeam {
             foundation_k.push(kf);
             foundation_c.push(cf);
         }
-        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, node_dofs, foundation_k, foundation_c, moment_rows: Vec::new() };
+        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, node_dofs, foundation_k, foundation_c, moment_rows: Vec::new(), moment_columns: Default::default() };
         beam.moment_rows = (0..n_nodes).map(|node| beam.moment_row(node)).collect();
+        beam.moment_columns = std::array::from_fn(|k| {
+            (0..n_el)
+                .map(|e| {
+                    let [km, cm, mm] = beam.element_matrices(e);
+                    let mat = [km, cm, mm][k / 4];
+                    mat[4 + k % 4] // row 1 (the rotation at the element's left end)
+                })
+                .collect()
+        });
         Ok(beam)
     }
 
@@ -367,21 +380,31 @@ impl TrackModel for WinklerBeam {
         }
     }
 
-    fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64]) {
+    fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], work: &mut Vec<f64>) {
         let n_el = self.spec.n_elements;
+        let nn = n_el + 1;
         let l = self.element_length;
-        dispatch!(nm_avx, for (o, (c, first, dofs)) in out.iter_mut().zip(&self.moment_rows) {
-            *o = if *first != usize::MAX {
-                let (u, v, a) = (&m.u[*first..*first + 4], &m.v[*first..*first + 4], &m.a[*first..*first + 4]);
-                let mut s = 0.0;
-                for b in 0..4 {
-                    s += c[b] * u[b] + c[4 + b] * v[b] + c[8 + b] * a[b];
-                }
-                s
-            } else {
-                (0..4).map(|b| c[b] * m.u[dofs[b]] + c[4 + b] * m.v[dofs[b]] + c[8 + b] * m.a[dofs[b]]).sum()
-            };
-        });
+        // nodal values (w, w') of u, v and a, zero where constrained
+        work.resize(6 * nn, 0.0);
+        let (wv, rest) = work.split_at_mut(3 * nn);
+        // interior nodes 1..n_el hold (w, w') at the consecutive DOFs 2k + base, 2k + base + 1
+        let base = self.node_dofs[1][0] - 2;
+        for (q, x) in [m.u, m.v, m.a].into_iter().enumerate() {
+            let (w, t) = (&mut wv[q * nn..(q + 1) * nn], &mut rest[q * nn..(q + 1) * nn]);
+            for k in [0, n_el] {
+                let d = self.node_dofs[k];
+                w[k] = if d[0] >= 0 { x[d[0] as usize] } else { 0.0 };
+                t[k] = if d[1] >= 0 { x[d[1] as usize] } else { 0.0 };
+            }
+            let start = (2 + base) as usize;
+            for ((wk, tk), pair) in w[1..n_el].iter_mut().zip(t[1..n_el].iter_mut()).zip(x[start..start + 2 * (n_el - 1)].chunks_exact(2)) {
+                *wk = pair[0];
+                *tk = pair[1];
+            }
+        }
+        moment_sum(&mut out[..n_el], &self.moment_columns, wv, rest, nn);
+        let (row, _, dofs) = &self.moment_rows[n_el];
+        out[n_el] = (0..4).map(|b| row[b] * m.u[dofs[b]] + row[4 + b] * m.v[dofs[b]] + row[8 + b] * m.a[dofs[b]]).sum();
         for p in loads {
             if let Some((e, xi)) = locate(p.x, l, n_el) {
                 let n = hermite(xi, l).n;
@@ -400,6 +423,23 @@ impl TrackModel for WinklerBeam {
         // between nodes: -EJ (w'' + mu w_t'')
         let p = self.rail_point(x);
         -self.spec.bending_stiffness * (p.interpolate(m.u).2 + self.spec.retardation_time * p.interpolate(m.v).2)
+    }
+}
+
+simd_kernel! {
+    /// `out[e] = sum over u, v, a of c0 w_e + c1 w'_e + c2 w_{e+1} + c3 w'_{e+1}` with the
+    /// nodal values of each motion quantity `q` at `w[q nn..]` and `t[q nn..]`.
+    fn moment_sum(out: &mut [f64], c: &[Vec<f64>; 12], w: &[f64], t: &[f64], nn: usize) {
+        let n_el = out.len();
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for q in 0..3 {
+            let (w, t) = (&w[q * nn..(q + 1) * nn], &t[q * nn..(q + 1) * nn]);
+            let (c0, c1, c2, c3) = (&c[4 * q][..n_el], &c[4 * q + 1][..n_el], &c[4 * q + 2][..n_el], &c[4 * q + 3][..n_el]);
+            let (w0, t0, w1, t1) = (&w[..n_el], &t[..n_el], &w[1..n_el + 1], &t[1..n_el + 1]);
+            for e in 0..n_el {
+                out[e] += c0[e] * w0[e] + c1[e] * t0[e] + c2[e] * w1[e] + c3[e] * t1[e];
+            }
+        }
     }
 }
 
@@ -454,19 +494,22 @@ mod tests {
     }
 
     #[test]
-    fn nodal_moments_agree_with_the_single_node_recovery_and_both_neighbours() {
-        let beam = WinklerBeam::assemble(spec(12, 1e8, Boundary::Clamped)).unwrap();
-        let n = beam.n_dof();
-        let u: Vec<f64> = (0..n).map(|i| 1e-4 * ((i as f64) * 0.7).sin()).collect();
-        let v: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 0.3).cos()).collect();
-        let a: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.9).sin()).collect();
-        let m = TrackMotion { u: &u, v: &v, a: &a };
-        let loads = [PointLoad { x: 1.3, force: 1e5 }, PointLoad { x: 5.9, force: 7e4 }];
-        let mut all = vec![0.0; 13];
-        beam.nodal_moments(m, &loads, &mut all);
-        for node in 0..=12 {
-            let one = beam.moment_at(node as f64 * 0.5, m, &loads);
-            assert!((one - all[node]).abs() < 1e-9 * all.iter().fold(1.0f64, |s, x| s.max(x.abs())), "{node}: {one} vs {}", all[node]);
+    fn nodal_moments_agree_with_the_single_node_recovery() {
+        for boundary in [Boundary::Clamped, Boundary::Pinned] {
+            let beam = WinklerBeam::assemble(spec(12, 1e8, boundary)).unwrap();
+            let n = beam.n_dof();
+            let u: Vec<f64> = (0..n).map(|i| 1e-4 * ((i as f64) * 0.7).sin()).collect();
+            let v: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 0.3).cos()).collect();
+            let a: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.9).sin()).collect();
+            let m = TrackMotion { u: &u, v: &v, a: &a };
+            let loads = [PointLoad { x: 1.3, force: 1e5 }, PointLoad { x: 5.9, force: 7e4 }];
+            let mut all = vec![0.0; 13];
+            beam.nodal_moments(m, &loads, &mut all, &mut Vec::new());
+            let scale = all.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+            for node in 0..=12 {
+                let one = beam.moment_at(node as f64 * 0.5, m, &loads);
+                assert!((one - all[node]).abs() < 1e-9 * scale, "{boundary:?} {node}: {one} vs {}", all[node]);
+            }
         }
     }
 }
