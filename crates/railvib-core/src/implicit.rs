@@ -6,8 +6,8 @@
 //! forces `f`:
 //!
 //! * `u = A^{-1}(b + sum_j c_j f_j)` where `c_j` spreads `f_j` onto the rail (downward) and
-//!   onto wheelset `j` (upward); the rail part of `A^{-1} c_j` is `z_j = A^{-1} N_j^T`, built
-//!   from cached, support-truncated inverse columns;
+//!   onto wheelset `j` (upward); the rail part of `A^{-1} c_j` is `A^{-1} N_j^T`, a combination
+//!   of the cached, support-truncated inverse columns of the DOFs the wheel acts on;
 //! * the contact compressions and rates are then affine in `f` (`g = g0 + G f`,
 //!   `gdot = gd0 + H f`) and the laws close the system ([`crate::contact_solve`]);
 //! * one more pass gives `u`, then the Newmark relations give `v` and `a`.
@@ -20,12 +20,12 @@ use crate::columns::ColumnCache;
 use crate::contact_solve::{banded_lu_solve, ContactSystem};
 use crate::dense;
 use crate::integrator::AlphaSet;
-use crate::kernels::{alpha_history, alpha_update, matvec2_dia, matvec_add_dia, newmark_history, Diagonals};
+use crate::kernels::{alpha_history, alpha_update, axpy, matvec2_dia, matvec_add_dia, newmark_history, Diagonals};
 use crate::problem::Problem;
 use crate::state::State;
 use crate::stepper::{StepReport, Stepper};
 use crate::track::RailPoint;
-use crate::vehicles::BlockDiag;
+use crate::vehicles::{BlockDiag, Sparse};
 use crate::CoreError;
 
 pub struct ImplicitStepper<'a> {
@@ -36,9 +36,9 @@ pub struct ImplicitStepper<'a> {
     damping: Diagonals,
     /// Only for members with `α_f > 0` (the `K u_n` history).
     stiffness: Option<Diagonals>,
-    m_v: BlockDiag,
-    c_v: BlockDiag,
-    k_v: BlockDiag,
+    m_v: Sparse,
+    c_v: Sparse,
+    k_v: Sparse,
     a_v_inv: BlockDiag,
     /// Coupled wheels, front first, and their offsets.
     coupled: Vec<usize>,
@@ -80,9 +80,7 @@ struct Work {
     j_lo: Vec<usize>,
     j_hi: Vec<usize>,
     fill_band: usize,
-    z_buf: Vec<f64>,
-    z_lo: Vec<usize>,
-    z_len: Vec<usize>,
+
     f: Vec<f64>,
     f_prev: Vec<f64>,
     f_trial: Vec<f64>,
@@ -143,9 +141,7 @@ impl<'a> ImplicitStepper<'a> {
             j_lo: vec![0; m],
             j_hi: vec![0; m],
             fill_band: 0,
-            z_buf: vec![0.0; m * n_t],
-            z_lo: vec![0; m],
-            z_len: vec![0; m],
+
             f: vec![0.0; m],
             f_prev: vec![0.0; m],
             f_trial: vec![0.0; m],
@@ -157,9 +153,9 @@ impl<'a> ImplicitStepper<'a> {
             mass: Diagonals::from_sym(t.mass()),
             damping: Diagonals::from_sym(t.damping()),
             stiffness: alpha.then(|| Diagonals::from_sym(t.stiffness())),
-            m_v: veh.mass_blocks(),
-            c_v: veh.damping_blocks(),
-            k_v: veh.stiffness_blocks(),
+            m_v: Sparse::of(&veh.mass_blocks()),
+            c_v: Sparse::of(&veh.damping_blocks()),
+            k_v: Sparse::of(&veh.stiffness_blocks()),
             a_v_inv,
             coupled,
             offsets,
@@ -186,14 +182,16 @@ impl<'a> ImplicitStepper<'a> {
             matvec_add_dia(stiffness, &w.hk_t, &mut w.y_t);
             alpha_history(s, &ve.u, &ve.v, &ve.a, &mut w.ha_v, &mut w.hv_v, &mut w.hm_v, &mut w.hc_v, &mut w.hk_v);
             w.rhs_v.iter_mut().for_each(|x| *x = 0.0);
-            self.m_v.matvec2_add(&w.hm_v, &self.c_v, &w.hc_v, &mut w.rhs_v);
+            self.m_v.matvec_add(&w.hm_v, &mut w.rhs_v);
+            self.c_v.matvec_add(&w.hc_v, &mut w.rhs_v);
             self.k_v.matvec_add(&w.hk_v, &mut w.rhs_v);
         } else {
             newmark_history(s, &tr.u, &tr.v, &tr.a, &mut w.ha_t, &mut w.hv_t);
             matvec2_dia(&self.mass, &w.ha_t, &self.damping, &w.hv_t, &mut w.y_t);
             newmark_history(s, &ve.u, &ve.v, &ve.a, &mut w.ha_v, &mut w.hv_v);
             w.rhs_v.iter_mut().for_each(|x| *x = 0.0);
-            self.m_v.matvec2_add(&w.ha_v, &self.c_v, &w.hv_v, &mut w.rhs_v);
+            self.m_v.matvec_add(&w.ha_v, &mut w.rhs_v);
+            self.c_v.matvec_add(&w.hv_v, &mut w.rhs_v);
         }
         w.y_t.iter_mut().for_each(|x| *x = -*x);
         w.rhs_v.iter_mut().for_each(|x| *x = -*x);
@@ -215,13 +213,12 @@ impl<'a> ImplicitStepper<'a> {
         self.a_v_inv.matvec(&w.rhs_v, &mut w.y_v);
     }
 
-    /// Which pairs of wheels interact this step (banded in front-to-back order), and each
-    /// wheel's rail response `z_i = A^{-1} N_i^T` over its support.
+    /// Which pairs of wheels interact this step (banded in front-to-back order); the inverse
+    /// columns of every DOF a wheel acts on are cached.
     fn couplings(&mut self) {
         let p = self.problem;
         let w = &mut self.w;
         let m = self.coupled.len();
-        let n_t = p.track.n_dof();
         let mut point_reach: f64 = 0.0;
         for i in 0..m {
             let pt = &w.points[self.coupled[i]];
@@ -244,11 +241,6 @@ impl<'a> ImplicitStepper<'a> {
             band = band.max(i - w.j_lo[i]).max(w.j_hi[i] - i);
         }
         w.fill_band = w.fill_band.max(band);
-        for i in 0..m {
-            let (lo, len) = self.cache.point_response(&w.points[self.coupled[i]], &mut w.z_buf[i * n_t..(i + 1) * n_t]);
-            w.z_lo[i] = lo;
-            w.z_len[i] = len;
-        }
     }
 
     /// `g0`, `gd0`, `G`, `H` of the contact system.
@@ -257,7 +249,6 @@ impl<'a> ImplicitStepper<'a> {
         let s = &self.set;
         let w = &mut self.w;
         let m = self.coupled.len();
-        let n_t = p.track.n_dof();
         let v = p.motion.speed;
         for i in 0..m {
             let ji = self.coupled[i];
@@ -270,14 +261,18 @@ impl<'a> ImplicitStepper<'a> {
             w.g0[i] = g_free - r;
             w.gd0[i] = s.a1 * g_free + (w.hv_v[qi] - whv) - v * dwy - v * dr;
             for jj in w.j_lo[i]..=w.j_hi[i] {
+                // the rail response at wheel i to a unit force at wheel j, N_i A^{-1} N_j^T (and
+                // with N_i'), read from the cached columns of wheel j's DOFs
                 let (mut x, mut dx) = (0.0, 0.0);
-                if w.z_len[jj] > 0 {
-                    let (lo, len) = (w.z_lo[jj], w.z_len[jj]);
-                    let zj = &w.z_buf[jj * n_t..jj * n_t + len];
+                let pj = &w.points[self.coupled[jj]];
+                for l in 0..pj.len {
+                    let col = self.cache.get(pj.dofs[l]);
+                    let (lo, hi) = (col.lo, col.lo + col.data.len());
+                    let nl = pj.n[l];
                     for k in 0..pi.len {
                         let d = pi.dofs[k];
-                        if d >= lo && d < lo + len {
-                            let val = zj[d - lo];
+                        if d >= lo && d < hi {
+                            let val = nl * col.data[d - lo];
                             x += pi.n[k] * val;
                             dx += pi.dn[k] * val;
                         }
@@ -370,7 +365,6 @@ impl Stepper for ImplicitStepper<'_> {
         let step = state.step + 1;
         let t1 = step as f64 * self.set.dt;
         let m = self.coupled.len();
-        let n_t = p.track.n_dof();
         for i in 0..m {
             let j = self.coupled[i];
             self.w.f[i] = state.contact_force[j];
@@ -381,7 +375,8 @@ impl Stepper for ImplicitStepper<'_> {
         self.kinematics(t1);
         let (iters, fallback) = self.solve_contact(step, t1)?;
 
-        // final displacements: u = y + sum_j f_j z_j (track), A_v^{-1}(b_v - f) (vehicles)
+        // final displacements: u = y + sum_j f_j A^{-1} N_j^T, a sum of the cached columns
+        // (track), and A_v^{-1}(b_v - f) (vehicles)
         let w = &mut self.w;
         state.previous_contact_force.copy_from_slice(&state.contact_force);
         for i in 0..m {
@@ -390,10 +385,17 @@ impl Stepper for ImplicitStepper<'_> {
             if !fi.is_finite() || fi.abs() > 1e6 * self.q_scale {
                 return Err(CoreError::Diverged { step, time: t1, reason: format!("the contact force of wheelset {} reached {:.4e} N", j + 1, fi + p.wheels[j].static_load) });
             }
-            w.rhs_v[p.wheels[j].dof.unwrap()] -= fi;
-            let (lo, len) = (w.z_lo[i], w.z_len[i]);
-            for (u, zz) in w.y_t[lo..lo + len].iter_mut().zip(&w.z_buf[i * n_t..i * n_t + len]) {
-                *u += fi * zz;
+            // the vehicles: u_v = y_v - f_i A_v^{-1} e_q over the wheelset's block
+            let q = p.wheels[j].dof.unwrap();
+            let b = self.a_v_inv.block_of[q];
+            let (o, sz, st) = (self.a_v_inv.offsets[b], self.a_v_inv.sizes[b], self.a_v_inv.starts[b]);
+            for r in 0..sz {
+                w.y_v[o + r] -= fi * self.a_v_inv.data[st + r * sz + (q - o)];
+            }
+            let pt = &w.points[j];
+            for k in 0..pt.len {
+                let col = self.cache.get(pt.dofs[k]);
+                axpy(fi * pt.n[k], &col.data, &mut w.y_t[col.lo..col.lo + col.data.len()]);
             }
             state.contact_force[j] = fi;
         }
@@ -402,7 +404,7 @@ impl Stepper for ImplicitStepper<'_> {
         std::mem::swap(&mut tr.u, &mut w.y_t);
         let mut worst = alpha_update(s, &tr.u, &w.ha_t, &w.hv_t, &mut tr.v, &mut tr.a);
         let ve = &mut state.vehicles;
-        self.a_v_inv.matvec(&w.rhs_v, &mut ve.u);
+        std::mem::swap(&mut ve.u, &mut w.y_v);
         worst = worst.max(alpha_update(s, &ve.u, &w.ha_v, &w.hv_v, &mut ve.v, &mut ve.a));
         state.step = step;
         state.time = t1;

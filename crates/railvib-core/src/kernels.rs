@@ -95,6 +95,15 @@ simd_kernel! {
 }
 
 simd_kernel! {
+    /// `y += alpha x`.
+    pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += alpha * xi;
+        }
+    }
+}
+
+simd_kernel! {
     /// Newmark history parts of every DOF: `h_a = -(a0 u + a2 v + a3 a)`, `h_v = -(a1 u + a4 v + a5 a)`.
     pub fn newmark_history(c: &AlphaSet, u: &[f64], v: &[f64], a: &[f64], ha: &mut [f64], hv: &mut [f64]) {
         let n = u.len();

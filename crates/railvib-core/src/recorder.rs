@@ -104,6 +104,10 @@ pub struct Recorder<'a> {
     h: Vec<(&'static str, usize, Vec<f64>)>,
     points: Vec<RailPoint>,
     section_points: Vec<RailPoint>,
+    /// The node of each section on one (its moment is then the whole-track recovery's).
+    section_nodes: Vec<Option<usize>>,
+    /// `nodal` holds this step's nodal moments.
+    moments_fresh: bool,
     loads: Vec<PointLoad>,
     nodal: Vec<f64>,
     work: Vec<f64>,
@@ -180,6 +184,8 @@ impl<'a> Recorder<'a> {
             h,
             points: vec![RailPoint::default(); n_w],
             section_points: plan.sections.iter().map(|&x| problem.track.rail_point(x)).collect(),
+            section_nodes: plan.sections.iter().map(|&x| problem.track.node_at(x)).collect(),
+            moments_fresh: false,
             loads: Vec::with_capacity(n_w),
             nodal: vec![0.0; n_nodes],
             work: Vec::new(),
@@ -228,11 +234,13 @@ impl<'a> Recorder<'a> {
             self.loads.push(PointLoad { x: p.wheel_position(j, t), force: w.static_load + s.contact_force[j] });
         }
         let motion = TrackMotion { u: &s.track.u, v: &s.track.v, a: &s.track.a };
+        self.moments_fresh = false;
         if let (Some(d), Some(m)) = (&mut self.displacement, &mut self.moment) {
             p.track.nodal_displacements(&s.track.u, &mut self.nodal);
             d.update(&self.nodal, t);
             p.track.nodal_moments(motion, &self.loads, &mut self.nodal, &mut self.work);
             m.update(&self.nodal, t);
+            self.moments_fresh = true;
         }
         if record {
             self.record(s, s.step / p.output.every, motion);
@@ -288,7 +296,10 @@ impl<'a> Recorder<'a> {
             self.h[SEC_U].2[k] = pt.value(&s.track.u);
             self.h[SEC_V].2[k] = pt.value(&s.track.v);
             self.h[SEC_A].2[k] = pt.value(&s.track.a);
-            self.h[SEC_M].2[k] = p.track.moment_at(x, motion, &self.loads);
+            self.h[SEC_M].2[k] = match self.section_nodes[i] {
+                Some(node) if self.moments_fresh => self.nodal[node],
+                _ => p.track.moment_at(x, motion, &self.loads),
+            };
         }
     }
 

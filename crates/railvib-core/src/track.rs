@@ -99,6 +99,8 @@ pub trait TrackModel: Send + Sync {
     /// Bending moment (sagging positive) at every node, from the motion and the wheel loads;
     /// `work` is scratch space the caller keeps between calls (no allocation per step).
     fn nodal_moments(&self, motion: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], work: &mut Vec<f64>);
+    /// The node at `x`, if `x` is (to round-off) on one.
+    fn node_at(&self, x: f64) -> Option<usize>;
     /// Bending moment at a fixed section `x`.
     fn moment_at(&self, x: f64, motion: TrackMotion<'_>, loads: &[PointLoad]) -> f64;
 }

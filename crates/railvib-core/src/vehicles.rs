@@ -60,6 +60,39 @@ impl Vehicles {
     }
 }
 
+/// A sparse matrix (the vehicle mass and suspension matrices have few nonzeros) as
+/// `(row, column, value)` triplets.
+#[derive(Clone, Debug, Default)]
+pub struct Sparse {
+    pub entries: Vec<(u32, u32, f64)>,
+}
+
+impl Sparse {
+    pub fn of(b: &BlockDiag) -> Self {
+        let mut entries = Vec::new();
+        for k in 0..b.sizes.len() {
+            let (o, s, st) = (b.offsets[k], b.sizes[k], b.starts[k]);
+            for i in 0..s {
+                for j in 0..s {
+                    let x = b.data[st + i * s + j];
+                    if x != 0.0 {
+                        entries.push(((o + i) as u32, (o + j) as u32, x));
+                    }
+                }
+            }
+        }
+        Sparse { entries }
+    }
+
+    /// `y += A x`.
+    #[inline]
+    pub fn matvec_add(&self, x: &[f64], y: &mut [f64]) {
+        for &(i, j, a) in &self.entries {
+            y[i as usize] += a * x[j as usize];
+        }
+    }
+}
+
 /// A block-diagonal matrix stored per block.
 #[derive(Clone, Debug)]
 pub struct BlockDiag {

@@ -71,10 +71,11 @@ pub struct WinklerBeam {
     /// `u` (4), `v` (4) and `a` (4), the element's first free DOF when its four DOFs are
     /// consecutive (`usize::MAX` otherwise), and the DOFs (constrained ones with a zero row).
     moment_rows: Vec<([f64; 12], usize, [usize; 4])>,
-    /// The same rows of the nodes `0..n_elements` by coefficient (structure of arrays), over
-    /// the nodal values `(w_e, w'_e, w_{e+1}, w'_{e+1})` of `u`, `v`, `a`: the whole-track
-    /// recovery is then twelve vectorized multiply-adds.
-    moment_columns: [Vec<f64>; 12],
+    /// The run `lo..hi` of nodes whose element DOFs are consecutive (`first` + 2 (node - lo)
+    /// onward), split into runs of identical rows (the foundation is piecewise constant): the
+    /// whole-track recovery there vectorizes with its coefficients in registers.
+    moment_runs: Vec<(usize, usize, [f64; 12])>,
+    consecutive: (usize, usize, usize),
 }
 
 /// `EJ / l^3 [[12, 6l, -12, 6l], [6l, 4l², -6l, 2l²], [-12, -6l, 12, -6l], [6l, 2l², -6l, 4l²]]`.
@@ -220,17 +221,24 @@ impl WinklerBeam {
             foundation_k.push(kf);
             foundation_c.push(cf);
         }
-        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, node_dofs, foundation_k, foundation_c, moment_rows: Vec::new(), moment_columns: Default::default() };
+        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, node_dofs, foundation_k, foundation_c, moment_rows: Vec::new(), moment_runs: Vec::new(), consecutive: (0, 0, 0) };
         beam.moment_rows = (0..n_nodes).map(|node| beam.moment_row(node)).collect();
-        beam.moment_columns = std::array::from_fn(|k| {
-            (0..n_el)
-                .map(|e| {
-                    let [km, cm, mm] = beam.element_matrices(e);
-                    let mat = [km, cm, mm][k / 4];
-                    mat[4 + k % 4] // row 1 (the rotation at the element's left end)
-                })
-                .collect()
-        });
+        // nodes 1..n_el-1 have consecutive element DOFs 2 apart in both boundary layouts
+        let lo = (1..n_el).find(|&e| beam.moment_rows[e].1 != usize::MAX).unwrap_or(n_el);
+        let mut hi = lo;
+        while hi < n_el && beam.moment_rows[hi].1 == beam.moment_rows[lo].1 + 2 * (hi - lo) {
+            hi += 1;
+        }
+        beam.consecutive = (lo, hi, if hi > lo { beam.moment_rows[lo].1 } else { 0 });
+        let mut a = lo;
+        while a < hi {
+            let mut b = a + 1;
+            while b < hi && beam.moment_rows[b].0 == beam.moment_rows[a].0 {
+                b += 1;
+            }
+            beam.moment_runs.push((a, b, beam.moment_rows[a].0));
+            a = b;
+        }
         Ok(beam)
     }
 
@@ -308,12 +316,6 @@ impl WinklerBeam {
         s
     }
 
-    /// The node of position `x`, if `x` is (to round-off) on one.
-    fn node_at(&self, x: f64) -> Option<usize> {
-        let r = x / self.element_length;
-        let k = r.round();
-        ((r - k).abs() < 1e-9 && k >= 0.0 && k as usize <= self.spec.n_elements).then_some(k as usize)
-    }
 }
 
 impl TrackModel for WinklerBeam {
@@ -380,31 +382,18 @@ impl TrackModel for WinklerBeam {
         }
     }
 
-    fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], work: &mut Vec<f64>) {
+    fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], _work: &mut Vec<f64>) {
         let n_el = self.spec.n_elements;
-        let nn = n_el + 1;
         let l = self.element_length;
-        // nodal values (w, w') of u, v and a, zero where constrained
-        work.resize(6 * nn, 0.0);
-        let (wv, rest) = work.split_at_mut(3 * nn);
-        // interior nodes 1..n_el hold (w, w') at the consecutive DOFs 2k + base, 2k + base + 1
-        let base = self.node_dofs[1][0] - 2;
-        for (q, x) in [m.u, m.v, m.a].into_iter().enumerate() {
-            let (w, t) = (&mut wv[q * nn..(q + 1) * nn], &mut rest[q * nn..(q + 1) * nn]);
-            for k in [0, n_el] {
-                let d = self.node_dofs[k];
-                w[k] = if d[0] >= 0 { x[d[0] as usize] } else { 0.0 };
-                t[k] = if d[1] >= 0 { x[d[1] as usize] } else { 0.0 };
-            }
-            let start = (2 + base) as usize;
-            for ((wk, tk), pair) in w[1..n_el].iter_mut().zip(t[1..n_el].iter_mut()).zip(x[start..start + 2 * (n_el - 1)].chunks_exact(2)) {
-                *wk = pair[0];
-                *tk = pair[1];
-            }
+        // the interior run of elements whose four DOFs are consecutive, two apart per element
+        let (lo, hi, first) = self.consecutive;
+        for &(a, b, ref c) in &self.moment_runs {
+            run_sum(&mut out[a..b], c, first + 2 * (a - lo), m.u, m.v, m.a);
         }
-        moment_sum(&mut out[..n_el], &self.moment_columns, wv, rest, nn);
-        let (row, _, dofs) = &self.moment_rows[n_el];
-        out[n_el] = (0..4).map(|b| row[b] * m.u[dofs[b]] + row[4 + b] * m.v[dofs[b]] + row[8 + b] * m.a[dofs[b]]).sum();
+        for node in (0..lo).chain(hi..=n_el) {
+            let (row, _, dofs) = &self.moment_rows[node];
+            out[node] = (0..4).map(|b| row[b] * m.u[dofs[b]] + row[4 + b] * m.v[dofs[b]] + row[8 + b] * m.a[dofs[b]]).sum();
+        }
         for p in loads {
             if let Some((e, xi)) = locate(p.x, l, n_el) {
                 let n = hermite(xi, l).n;
@@ -414,6 +403,12 @@ impl TrackModel for WinklerBeam {
                 }
             }
         }
+    }
+
+    fn node_at(&self, x: f64) -> Option<usize> {
+        let r = x / self.element_length;
+        let k = r.round();
+        ((r - k).abs() < 1e-9 && k >= 0.0 && k as usize <= self.spec.n_elements).then_some(k as usize)
     }
 
     fn moment_at(&self, x: f64, m: TrackMotion<'_>, loads: &[PointLoad]) -> f64 {
@@ -427,18 +422,18 @@ impl TrackModel for WinklerBeam {
 }
 
 simd_kernel! {
-    /// `out[e] = sum over u, v, a of c0 w_e + c1 w'_e + c2 w_{e+1} + c3 w'_{e+1}` with the
-    /// nodal values of each motion quantity `q` at `w[q nn..]` and `t[q nn..]`.
-    fn moment_sum(out: &mut [f64], c: &[Vec<f64>; 12], w: &[f64], t: &[f64], nn: usize) {
-        let n_el = out.len();
-        out.iter_mut().for_each(|o| *o = 0.0);
-        for q in 0..3 {
-            let (w, t) = (&w[q * nn..(q + 1) * nn], &t[q * nn..(q + 1) * nn]);
-            let (c0, c1, c2, c3) = (&c[4 * q][..n_el], &c[4 * q + 1][..n_el], &c[4 * q + 2][..n_el], &c[4 * q + 3][..n_el]);
-            let (w0, t0, w1, t1) = (&w[..n_el], &t[..n_el], &w[1..n_el + 1], &t[1..n_el + 1]);
-            for e in 0..n_el {
-                out[e] += c0[e] * w0[e] + c1[e] * t0[e] + c2[e] * w1[e] + c3[e] * t1[e];
-            }
+    /// `out[k] = sum_b c_b (u, v, a)[first + 2k + b]` (b = 0..4) for a run of nodes with the
+    /// same coefficients whose element DOFs are consecutive; stride-2 loads vectorize as
+    /// shuffles and the coefficients stay in registers.
+    fn run_sum(out: &mut [f64], c: &[f64; 12], first: usize, u: &[f64], v: &[f64], a: &[f64]) {
+        let n = out.len();
+        let span = first..first + 2 * n + 2;
+        let (u, v, a) = (&u[span.clone()], &v[span.clone()], &a[span]);
+        for k in 0..n {
+            let (i, j) = (2 * k, 2 * k + 2);
+            out[k] = (c[0] * u[i] + c[1] * u[i + 1] + c[2] * u[j] + c[3] * u[j + 1])
+                + (c[4] * v[i] + c[5] * v[i + 1] + c[6] * v[j] + c[7] * v[j + 1])
+                + (c[8] * a[i] + c[9] * a[i + 1] + c[10] * a[j] + c[11] * a[j + 1]);
         }
     }
 }
