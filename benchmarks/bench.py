@@ -62,7 +62,11 @@ def integrator_rows(base, repeat):
             except railvib.CaseError as exc:
                 limit = float(str(exc).split("about ")[1].split(" s")[0])
                 case = case.with_overrides({"solver.time_step": 0.9 * limit, "output.every": max(1, round(1e-4 / (0.9 * limit)))})
-        r = row(f"integrator: {name}", case, repeat)
+        try:
+            r = row(f"integrator: {name}", case, repeat)
+        except railvib.DivergenceError:
+            print(f"integrator {name}: diverges at the reference time step (conditionally stable); left out")
+            continue
         r["group"] = "integrator"
         rows.append(r)
     return rows
@@ -104,10 +108,14 @@ def assembly_seconds(length_km, repeat):
 
 
 def peak_memory_mb(law):
+    """Peak resident set (VmHWM) of a fresh process that runs the reference case. (Not
+    ``ru_maxrss``: Linux keeps that across exec, so a child started from a big benchmark
+    process would report the parent's size.)"""
     code = (
-        "import resource, railvib\n"
+        "import railvib\n"
         f"r = railvib.simulate(railvib.example_case().with_contact_law({law!r}))\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
+        "print(int(hwm.split()[1]) / 1024)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])

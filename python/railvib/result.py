@@ -72,6 +72,8 @@ class Result:
     min_contact_force: np.ndarray  # per wheelset, over every time step [N]
     min_contact_force_time: np.ndarray
     events: ContactLossEvents
+    wheelset_position: np.ndarray = None  # s_j(t) [m], shape (time, wheelset), from the core
+    min_contact_force_position: np.ndarray = None  # where each wheelset's minimum occurred [m]
     # per-node envelopes over every time step (empty when output.envelopes is false)
     track_displacement_max: np.ndarray = None
     track_displacement_max_time: np.ndarray = None
@@ -138,6 +140,8 @@ class Result:
             track_state_velocity=raw["field_velocity"],
             min_contact_force=raw["min_contact_force"],
             min_contact_force_time=raw["min_contact_force_time"],
+            wheelset_position=raw["wheel_position"],
+            min_contact_force_position=raw["min_contact_force_position"],
             events=ContactLossEvents(
                 wheelset=raw["event_wheel"] + 1,
                 start_time=raw["event_start_time"],
@@ -153,12 +157,6 @@ class Result:
             solver_seconds=solver_seconds,
             **env,
         )
-
-    @property
-    def wheelset_position(self) -> np.ndarray:
-        """s_j(t) = start + v t - d_j [m], shape (time, wheelset)."""
-        tr = self.case.train
-        return tr.start_position + tr.speed * self.time[:, None] - self.wheelset_offset[None, :]
 
     @property
     def contact_force_percent(self) -> np.ndarray:
@@ -184,8 +182,7 @@ class Result:
         q = self.static_load
         lines = []
         j = int(np.argmin(self.min_contact_force / q))
-        tr = self.case.train
-        x = tr.start_position + tr.speed * self.min_contact_force_time[j] - self.wheelset_offset[j]
+        x = self.min_contact_force_position[j]
         length = self.case.track.length
         where = f"x = {x:.2f} m"
         if abs(x - length) < 2.0 or abs(x) < 2.0:

@@ -59,33 +59,6 @@ impl ColumnCache {
         self.cols[dof].as_ref().expect("columns are computed before use")
     }
 
-    /// `z = A^{-1} N^T` of a rail point over its support: writes `z` into `out` (which must
-    /// hold the support) and returns `(lo, len)`; `(0, 0)` off the track.
-    pub fn point_response(&self, p: &RailPoint, out: &mut [f64]) -> (usize, usize) {
-        if !p.on_track() {
-            return (0, 0);
-        }
-        let (mut lo, mut hi) = (usize::MAX, 0);
-        for k in 0..p.len {
-            let c = self.get(p.dofs[k]);
-            lo = lo.min(c.lo);
-            hi = hi.max(c.lo + c.data.len());
-        }
-        let z = &mut out[..hi - lo];
-        z.iter_mut().for_each(|x| *x = 0.0);
-        for k in 0..p.len {
-            let c = self.get(p.dofs[k]);
-            let nk = p.n[k];
-            if nk == 0.0 {
-                continue;
-            }
-            for (zz, v) in z[c.lo - lo..c.lo - lo + c.data.len()].iter_mut().zip(&c.data) {
-                *zz += nk * v;
-            }
-        }
-        (lo, hi - lo)
-    }
-
     /// Largest distance from the point to one of its DOFs [m].
     pub fn point_reach(&self, p: &RailPoint) -> f64 {
         (0..p.len).map(|k| (self.get(p.dofs[k]).position - p.x).abs()).fold(0.0, f64::max)

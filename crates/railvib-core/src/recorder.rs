@@ -115,6 +115,7 @@ pub struct Recorder<'a> {
     moment: Option<Envelope>,
     min_force: Vec<f64>,
     min_force_time: Vec<f64>,
+    min_force_position: Vec<f64>,
     in_loss: Vec<bool>,
     loss_start: Vec<(f64, f64)>,
     events: Vec<LossEvent>,
@@ -137,11 +138,12 @@ const SEC_U: usize = 11;
 const SEC_V: usize = 12;
 const SEC_A: usize = 13;
 const SEC_M: usize = 14;
-const FIELD_T: usize = 15;
-const FIELD_U: usize = 16;
-const FIELD_V: usize = 17;
-const FIELD_M: usize = 18;
-const FIELD_W: usize = 19;
+const WHEEL_X: usize = 15;
+const FIELD_T: usize = 16;
+const FIELD_U: usize = 17;
+const FIELD_V: usize = 18;
+const FIELD_M: usize = 19;
+const FIELD_W: usize = 20;
 
 impl<'a> Recorder<'a> {
     pub fn new(problem: &'a Problem) -> Self {
@@ -170,6 +172,7 @@ impl<'a> Recorder<'a> {
             ("section_velocity", n_s),
             ("section_acceleration", n_s),
             ("section_moment", n_s),
+            ("wheel_position", n_w),
         ];
         let per_field = [("field_time", 1), ("field_displacement", n_t), ("field_velocity", n_t), ("field_moment", n_nodes), ("field_node_displacement", n_nodes)];
         let mut h: Vec<(&'static str, usize, Vec<f64>)> = per_record.iter().map(|&(n, w)| (n, w, vec![0.0; n_rec * w])).collect();
@@ -193,6 +196,7 @@ impl<'a> Recorder<'a> {
             moment: env.then(|| Envelope::new(n_nodes)),
             min_force: problem.wheels.iter().map(|w| w.static_load).collect(),
             min_force_time: vec![0.0; n_w],
+            min_force_position: (0..n_w).map(|j| problem.wheel_position(j, 0.0)).collect(),
             in_loss: vec![false; n_w],
             loss_start: vec![(0.0, 0.0); n_w],
             events: Vec::new(),
@@ -214,6 +218,7 @@ impl<'a> Recorder<'a> {
             if r < self.min_force[j] {
                 self.min_force[j] = r;
                 self.min_force_time[j] = t;
+                self.min_force_position[j] = p.wheel_position(j, t);
             }
             if r <= 0.0 && !self.in_loss[j] {
                 self.in_loss[j] = true;
@@ -272,6 +277,7 @@ impl<'a> Recorder<'a> {
             let (rail_v, rail_a) = (wt + v * dw, wtt + 2.0 * v * dwt + v * v * ddw);
             let k = r * n_w + j;
             self.h[CONTACT].2[k] = w.static_load + s.contact_force[j];
+            self.h[WHEEL_X].2[k] = pt.x;
             self.h[RAIL_U].2[k] = ww;
             self.h[RAIL_V].2[k] = rail_v;
             self.h[RAIL_A].2[k] = rail_a;
@@ -328,6 +334,7 @@ impl<'a> Recorder<'a> {
         let n_w = p.wheels.len();
         arrays.push(NamedArray { name: "min_contact_force", shape: vec![n_w], data: self.min_force });
         arrays.push(NamedArray { name: "min_contact_force_time", shape: vec![n_w], data: self.min_force_time });
+        arrays.push(NamedArray { name: "min_contact_force_position", shape: vec![n_w], data: self.min_force_position });
         let nn = self.n_nodes;
         for (prefix, env) in [("displacement", self.displacement), ("moment", self.moment)] {
             if let Some(e) = env {
