@@ -64,3 +64,32 @@ impl ColumnCache {
         (0..p.len).map(|k| (self.get(p.dofs[k]).position - p.x).abs()).fold(0.0, f64::max)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+
+    #[test]
+    fn a_column_is_the_inverse_applied_to_a_unit_vector_and_decays() {
+        let spec = WinklerSpec { length: 30.0, n_elements: 60, bending_stiffness: 1.28e7, mass_per_length: 120.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 30.0, stiffness: 1.3e8, damping: 0.0 }], boundary: Boundary::Clamped };
+        let beam = WinklerBeam::assemble(spec).unwrap();
+        let chol = BandCholesky::factor(&beam.stiffness, "K").unwrap();
+        let mut cache = ColumnCache::new(beam.n_dof());
+        let d = 40;
+        cache.ensure(d, &chol, &beam);
+        let c = cache.get(d);
+        let mut full = vec![0.0; beam.n_dof()];
+        full[c.lo..c.lo + c.data.len()].copy_from_slice(&c.data);
+        let mut back = vec![0.0; beam.n_dof()];
+        beam.stiffness.matvec(&full, &mut back);
+        for (i, x) in back.iter().enumerate() {
+            assert!((x - if i == d { 1.0 } else { 0.0 }).abs() < 1e-9, "{i}: {x}");
+        }
+        assert_eq!(c.position, beam.dof_position(d));
+        assert!(cache.radius > 0.0 && cache.radius <= 30.0);
+        let p = beam.rail_point(c.position + 0.2);
+        cache.ensure_point(&p, &chol, &beam);
+        assert!((cache.point_reach(&p) - 0.3).abs() < 1e-12);
+    }
+}

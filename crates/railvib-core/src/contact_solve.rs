@@ -182,3 +182,39 @@ pub fn banded_lu_solve(a: &mut [f64], m: usize, band: usize, b: &mut [f64]) -> b
     true
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wheels(one_sided: bool) -> Vec<Wheel> {
+        (0..2).map(|_| Wheel { offset: 0.0, dof: Some(0), static_load: 1e3, law: ContactLaw::Linear { stiffness: 1e6, damping: 0.0, static_load: 1e3, one_sided } }).collect()
+    }
+
+    #[test]
+    fn newton_solves_a_linear_system_in_one_step_and_gauss_seidel_agrees() {
+        // f = k (g0 + G f): (I - k G) f = k g0
+        let w = wheels(false);
+        let (gm, hm) = (vec![-2e-6, -0.5e-6, -0.5e-6, -3e-6], vec![0.0; 4]);
+        let (g0, gd0) = (vec![1e-4, -2e-4], vec![0.0; 2]);
+        let (lo, hi, coupled) = (vec![0, 0], vec![1, 1], vec![0, 1]);
+        let sys = ContactSystem { m: 2, j_lo: &lo, j_hi: &hi, gm: &gm, hm: &hm, g0: &g0, gd0: &gd0, coupled: &coupled, wheels: &w };
+        let (mut res, mut jac) = (vec![0.0; 2], vec![0.0; 4]);
+        let mut f = vec![0.0; 2];
+        sys.newton(&f, 2, &mut res, &mut jac);
+        assert!(banded_lu_solve(&mut jac, 2, 1, &mut res));
+        f[0] += res[0];
+        f[1] += res[1];
+        assert!(sys.residual_max(&f) < 1e-9);
+        let mut f_gs = vec![0.0; 2];
+        sys.gauss_seidel(&mut f_gs, 1e-9).unwrap();
+        assert!((f_gs[0] - f[0]).abs() < 1e-6 && (f_gs[1] - f[1]).abs() < 1e-6);
+        // one-sided: a wheel pulled away carries nothing (R = 0, f = -Q)
+        let w1 = wheels(true);
+        let g_far = vec![-1e-2, 1e-4];
+        let sys1 = ContactSystem { g0: &g_far, wheels: &w1, ..sys };
+        let mut f1 = vec![0.0; 2];
+        sys1.gauss_seidel(&mut f1, 1e-9).unwrap();
+        assert!((f1[0] + 1e3).abs() < 1e-6 && sys1.residual_max(&f1) < 1e-6);
+    }
+}

@@ -192,3 +192,49 @@ impl Problem {
         (wheel_u - w - r, wheel_v - wt - v * dw - v * dr)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+
+    pub(crate) fn beam(n_el: usize) -> Box<dyn TrackModel> {
+        let l = n_el as f64 * 0.5;
+        let spec = WinklerSpec { length: l, n_elements: n_el, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: l, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        Box::new(WinklerBeam::assemble(spec).unwrap())
+    }
+
+    fn wheel(offset: f64, dof: Option<usize>) -> Wheel {
+        Wheel { offset, dof, static_load: 1e3, law: ContactLaw::Linear { stiffness: 1e7, damping: 0.0, static_load: 1e3, one_sided: false } }
+    }
+
+    #[test]
+    fn wheel_positions_order_and_compression() {
+        let veh = Vehicles { block_sizes: vec![2], mass: vec![1.0, 0.0, 0.0, 1.0], damping: vec![0.0; 4], stiffness: vec![0.0; 4] };
+        let p = Problem::new(beam(8), veh, vec![wheel(2.0, Some(1)), wheel(0.0, Some(0)), wheel(1.0, None)], TrainMotion { speed: 10.0, lead_start: 1.0 }, OutputPlan::default(), SolverSettings::default(), 10).unwrap();
+        assert_eq!(p.wheel_position(0, 0.3), 1.0 + 3.0 - 2.0);
+        assert_eq!(p.coupled_wheels(), vec![1, 0]); // front first, prescribed loads left out
+        assert_eq!(p.force_scale(), 1e3);
+        // g = V - W: the rail under a wheel at rest is not moving, the wheel is
+        let pt = p.track.rail_point(2.0);
+        let u = vec![0.0; p.track.n_dof()];
+        assert_eq!(p.compression(0, &pt, 0.0, &u, &u, 1e-3, 0.2), (1e-3, 0.2));
+    }
+
+    #[test]
+    fn malformed_problems_name_the_part() {
+        let name = |r: Result<Problem, CoreError>| match r {
+            Err(CoreError::Input { name, .. }) => name,
+            other => panic!("{:?}", other.err()),
+        };
+        let veh = || Vehicles { block_sizes: vec![1], mass: vec![1.0], damping: vec![0.0], stiffness: vec![0.0] };
+        let motion = TrainMotion { speed: 1.0, lead_start: 0.0 };
+        assert_eq!(name(Problem::new(beam(4), veh(), vec![wheel(0.0, Some(3))], motion, OutputPlan::default(), SolverSettings::default(), 1)), "wheels.dof");
+        let plan = OutputPlan { every: 0, ..OutputPlan::default() };
+        assert_eq!(name(Problem::new(beam(4), veh(), vec![], motion, plan, SolverSettings::default(), 1)), "output.every");
+        let bad_veh = Vehicles { block_sizes: vec![1], mass: vec![f64::NAN], damping: vec![0.0], stiffness: vec![0.0] };
+        assert_eq!(name(Problem::new(beam(4), bad_veh, vec![], motion, OutputPlan::default(), SolverSettings::default(), 1)), "vehicles.mass");
+        let solver = SolverSettings { divergence_limit: 0.0, ..SolverSettings::default() };
+        assert_eq!(name(Problem::new(beam(4), veh(), vec![], motion, OutputPlan::default(), solver, 1)), "solver");
+    }
+}

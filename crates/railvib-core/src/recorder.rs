@@ -351,3 +351,42 @@ impl<'a> Recorder<'a> {
         Output { arrays, events: self.events, stats: self.stats }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{OutputPlan, SolverSettings, TrainMotion, Wheel};
+    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::{ContactLaw, Dofs, Problem, Vehicles};
+
+    #[test]
+    fn events_minima_envelopes_and_decimation_from_a_scripted_run() {
+        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        let veh = Vehicles { block_sizes: vec![1], mass: vec![20.0], damping: vec![0.0], stiffness: vec![0.0] };
+        let law = ContactLaw::Linear { stiffness: 1e7, damping: 0.0, static_load: 1e3, one_sided: true };
+        let plan = OutputPlan { every: 2, sections: vec![1.0], field_every: 3, record_vehicles: true, envelopes: true };
+        let p = Problem::new(Box::new(WinklerBeam::assemble(spec).unwrap()), veh, vec![Wheel { offset: 0.0, dof: Some(0), static_load: 1e3, law }], TrainMotion { speed: 1.0, lead_start: 1.0 }, plan, SolverSettings::default(), 6).unwrap();
+        let mut rec = Recorder::new(&p);
+        let n = p.track.n_dof();
+        let node_dof = p.track.rail_point(2.0).dofs[0]; // the w DOF of the node at 2 m
+        // contact forces R = Q + f: 1000, 500, -, -, 800, 900, 1000 (lost at steps 2 and 3)
+        let forces = [0.0, -500.0, -1e3, -1e3, -200.0, -100.0, 0.0];
+        for (step, &f) in forces.iter().enumerate() {
+            let mut s = State { step, time: step as f64 * 0.125, track: Dofs::zeros(n), vehicles: Dofs::zeros(1), contact_force: vec![f], previous_contact_force: vec![f] };
+            s.track.u[node_dof] = if step == 4 { 2e-3 } else { 1e-4 * step as f64 };
+            rec.observe(&s);
+        }
+        let out = rec.finish(0.75);
+        assert_eq!(out.events, vec![LossEvent { wheel: 0, start_time: 0.25, end_time: 0.5, start_position: 1.25, ended: true }]);
+        assert_eq!(out.data("min_contact_force"), &[0.0]);
+        assert_eq!(out.data("min_contact_force_time"), &[0.25]);
+        assert_eq!(out.data("time"), &[0.0, 0.25, 0.5, 0.75]);
+        assert_eq!(out.data("contact_force"), &[1e3, 0.0, 800.0, 1e3]);
+        assert_eq!(out.data("field_time"), &[0.0, 0.375, 0.75]);
+        assert_eq!(out.get("field_displacement").unwrap().shape, vec![3, n]);
+        let (wmax, tmax) = (out.data("node_displacement_max"), out.data("node_displacement_max_time"));
+        assert_eq!((wmax[4], tmax[4]), (2e-3, 0.5));
+        assert_eq!(out.data("node_displacement_min")[4], 0.0);
+        assert_eq!(out.data("wheel_position"), &[1.0, 1.25, 1.5, 1.75]);
+    }
+}

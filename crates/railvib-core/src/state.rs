@@ -94,3 +94,34 @@ impl State {
         Ok(State { step: 0, time: 0.0, track, vehicles: veh, previous_contact_force: f.clone(), contact_force: f })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{OutputPlan, SolverSettings, TrainMotion, Wheel};
+    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::{ContactLaw, Vehicles};
+
+    #[test]
+    fn initial_accelerations_satisfy_the_equations_of_motion() {
+        // a loaded wheel standing on the track with the rail at rest: the rail is pushed by Q,
+        // the wheel (displaced 1 mm into the contact) by -k g
+        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        let beam = WinklerBeam::assemble(spec).unwrap();
+        let veh = Vehicles { block_sizes: vec![1], mass: vec![20.0], damping: vec![0.0], stiffness: vec![0.0] };
+        let law = ContactLaw::Linear { stiffness: 1e7, damping: 0.0, static_load: 1e3, one_sided: false };
+        let p = crate::Problem::new(Box::new(beam), veh, vec![Wheel { offset: 0.0, dof: Some(0), static_load: 1e3, law }], TrainMotion { speed: 0.0, lead_start: 2.0 }, OutputPlan::default(), SolverSettings::default(), 1).unwrap();
+        let s = State::initial(&p, &InitialState { vehicle_u: vec![1e-3], ..Default::default() }).unwrap();
+        assert!((s.contact_force[0] - 1e4).abs() < 1e-6);
+        assert!((s.vehicles.a[0] + 1e4 / 20.0).abs() < 1e-9);
+        // M a = N^T (Q + f) on the track
+        let mut ma = vec![0.0; p.track.n_dof()];
+        p.track.mass().matvec(&s.track.a, &mut ma);
+        let mut load = vec![0.0; p.track.n_dof()];
+        p.track.rail_point(2.0).spread(1.1e4, &mut load);
+        for (x, y) in ma.iter().zip(&load) {
+            assert!((x - y).abs() < 1e-8 * 1.1e4);
+        }
+        assert!(matches!(State::initial(&p, &InitialState { vehicle_u: vec![1.0, 2.0], ..Default::default() }), Err(CoreError::Input { .. })));
+    }
+}

@@ -210,3 +210,44 @@ impl Stepper for ZhaiStepper<'_> {
         Ok(StepReport { newton_iterations: 0, fallback: false })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{OutputPlan, SolverSettings, TrainMotion};
+    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::Vehicles;
+
+    fn problem(retardation_time: f64) -> Problem {
+        // a soft, heavy track and a stiff one-DOF vehicle block (omega = 1000 rad/s)
+        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e3, mass_per_length: 500.0, retardation_time, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e3, damping: 0.0 }], boundary: Boundary::Clamped };
+        let veh = Vehicles { block_sizes: vec![1], mass: vec![1.0], damping: vec![0.0], stiffness: vec![1e6] };
+        Problem::new(Box::new(WinklerBeam::assemble(spec).unwrap()), veh, vec![], TrainMotion { speed: 0.0, lead_start: 0.0 }, OutputPlan::default(), SolverSettings::default(), 1).unwrap()
+    }
+
+    #[test]
+    fn the_stability_limit_is_that_of_the_stiffest_mode() {
+        let p = problem(0.0);
+        let z = Zhai::new(1e-4, 0.5, 0.5).unwrap();
+        let (limit, omega) = ZhaiStepper::new(&p, &z).unwrap().stability_limit();
+        assert!((omega - 1000.0).abs() < 1e-6 * 1000.0, "{omega}");
+        assert!((limit - 2e-3).abs() < 1e-6, "{limit}");
+        assert!(ZhaiStepper::new(&p, &Zhai::new(2.1e-3, 0.5, 0.5).unwrap()).is_err());
+        assert!(ZhaiStepper::new(&p, &Zhai::new(1.9e-3, 0.5, 0.5).unwrap()).is_ok());
+    }
+
+    #[test]
+    fn heavily_damped_track_modes_lower_the_limit() {
+        // Kelvin-Voigt damping makes the track's highest mode heavily damped: the limit falls
+        let stiff_track = |mu: f64| {
+            let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1.28e7, mass_per_length: 120.0, retardation_time: mu, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1.3e8, damping: 0.0 }], boundary: Boundary::Clamped };
+            let veh = Vehicles { block_sizes: vec![1], mass: vec![1.0], damping: vec![0.0], stiffness: vec![1.0] };
+            Problem::new(Box::new(WinklerBeam::assemble(spec).unwrap()), veh, vec![], TrainMotion { speed: 0.0, lead_start: 0.0 }, OutputPlan::default(), SolverSettings::default(), 1).unwrap()
+        };
+        let z = Zhai::new(1e-9, 0.5, 0.5).unwrap();
+        let (undamped, w0) = ZhaiStepper::new(&stiff_track(0.0), &z).unwrap().stability_limit();
+        let (damped, w1) = ZhaiStepper::new(&stiff_track(1e-4), &z).unwrap().stability_limit();
+        assert!((w0 - w1).abs() < 1e-9 * w0);
+        assert!(damped < 0.5 * undamped, "{damped} vs {undamped}");
+    }
+}
