@@ -122,7 +122,7 @@ def test_unreadable_and_non_toml_files(tmp_path):
         railvib.load_case(binary)
     with pytest.raises(CaseError, match="does not exist"):
         railvib.load_case(tmp_path / "missing.toml")
-    with pytest.raises(CaseError, match="cannot be read"):
+    with pytest.raises(CaseError, match="is a folder"):
         railvib.load_case(tmp_path)
 
 

@@ -9,6 +9,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 from .config import check_fields, from_dict, param, set_by_path, to_dict
@@ -46,7 +47,9 @@ class Case:
 
     def warnings(self) -> list[str]:
         """Settings that are allowed but probably not meant."""
-        out = []
+        from .config import plausibility_warnings
+
+        out = plausibility_warnings(self)
         per_step = self.train.speed * self.solver.time_step
         if per_step > self.track.element_length:
             out.append(
@@ -55,10 +58,44 @@ class Case:
             )
         if self.n_steps < 100:
             out.append(f"the run has only {self.n_steps} time steps")
+        if self.output.field_every > self.n_steps:
+            out.append(f"output.field_every = {self.output.field_every} is larger than the run's {self.n_steps} time steps: only the whole-track state at t = 0 is recorded")
+        layout = self.train.layout()
+        x0 = self.train.start_position - layout.offsets
+        on = np.flatnonzero(x0 > 0.0)
+        if len(on):
+            out.append(
+                f"wheelset(s) {_ranges(on + 1)} start on the deformable track (x > 0 at t = 0): their loads are applied "
+                "suddenly there, an impact the track feels; start the train at x <= 0 (train.start_position)"
+            )
+        x_end = x0 + self.train.speed * self.end_time
+        never = np.flatnonzero(x_end < 0.0)
+        if len(never):
+            out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
+        size = self.estimated_output_bytes()
+        if size > 2e9:
+            out.append(f"the result will be about {size / 1e9:.1f} GB; raise output.every, turn output.vehicles off or set output.field_every = 0 to make it smaller")
         return out
+
+    def estimated_output_bytes(self) -> float:
+        """About how large the result file of this case will be [bytes] (uncompressed NetCDF)."""
+        layout = self.train.layout()
+        n_w, n_v = layout.n_wheelsets, layout.n_dof if self.output.vehicles else 0
+        n_s = len(self.output.sections)
+        n_el = self.track.n_elements
+        n_rec = self.n_steps // self.output.every + 1
+        per_record = 1 + 9 * n_w + 2 * n_v + 4 * n_s
+        n_fields = self.n_steps // self.output.field_every + 1 if self.output.field_every else 0
+        per_field = 2 * (n_el + 1)
+        return 8.0 * (n_rec * per_record + n_fields * per_field + 10 * (n_el + 1))
 
     def with_overrides(self, overrides: dict[str, Any]) -> "Case":
         """A copy with dotted keys replaced (``{"train.speed": 80.0}``), fully re-validated."""
+        if not isinstance(overrides, dict):
+            raise CaseError("overrides", overrides, 'must be a dict of dotted keys to values, e.g. {"train.speed": 80.0}')
+        for key in overrides:
+            if not isinstance(key, str):
+                raise CaseError("overrides", key, 'keys must be dotted strings such as "train.speed"')
         data = to_dict(self)
         for key, value in overrides.items():
             set_by_path(data, Case, key, value)
@@ -102,10 +139,42 @@ class Case:
         end = self.end_time
         if end / self.solver.time_step > 5e7:
             raise CaseError("solver.time_step", self.solver.time_step, f"gives {end / self.solver.time_step:.3g} steps; at most 5e7 allowed")
+        if self.output.every > self.n_steps:
+            raise CaseError("output.every", self.output.every, f"is larger than the run's {self.n_steps} time steps: only t = 0 would be recorded")
+        if not self.train.supercritical:
+            from .track import critical_speed
+
+            for i, seg in enumerate(self.track.foundation):
+                v_cr = critical_speed(self.track, 0.5 * (seg.start + seg.end))
+                if self.train.speed >= v_cr:
+                    from .config import plausibility_warnings
+
+                    odd = plausibility_warnings(self.track, "track")
+                    raise CaseError(
+                        "train.speed",
+                        self.train.speed,
+                        f"is at or above the critical speed {v_cr:.1f} m/s ({3.6 * v_cr:.0f} km/h) of the track on foundation segment {i} "
+                        f"[{seg.start:g}, {seg.end:g}] m, where the response has no steady state; set train.supercritical = true to study that regime"
+                        + (f" (note: {'; '.join(odd)})" if odd else ""),
+                    )
         return self
 
     def to_toml(self) -> str:
         return tomli_w.dumps(to_dict(self))
+
+
+def _ranges(numbers) -> str:
+    """``1-3, 7`` for [1, 2, 3, 7]."""
+    out, start, prev = [], None, None
+    for n in list(numbers) + [None]:
+        if start is None:
+            start = prev = n
+        elif n is not None and n == prev + 1:
+            prev = n
+        else:
+            out.append(f"{start}" if start == prev else f"{start}-{prev}")
+            start = prev = n
+    return ", ".join(out)
 
 
 def case_from_dict(data: dict) -> Case:
@@ -124,7 +193,11 @@ def case_from_toml(text: str, source: str = "<string>") -> Case:
 
 def load_case(path: str | Path) -> Case:
     """Read and validate a TOML case file."""
+    if not isinstance(path, (str, Path)):
+        raise CaseError("case file", path, "must be a path (a string or pathlib.Path) to a TOML file")
     p = Path(path)
+    if p.is_dir():
+        raise CaseError(f"case file {str(p)!r}", ABSENT, "is a folder; give a TOML file")
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:

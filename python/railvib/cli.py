@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -72,14 +73,11 @@ def _summary(result) -> str:
 
 def cmd_example(args) -> int:
     from .case import example_text
-    from .netcdf import check_writable
+
+    from .netcdf import write_atomically
 
     text = example_text(args.name)
-    out = check_writable(args.out)
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise OutputError(f"could not write {str(out)!r}: {exc}") from None
+    out = write_atomically(args.out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     print(f"wrote {out}")
     return 0
 
@@ -89,17 +87,35 @@ def cmd_run(args) -> int:
     from .simulate import simulate
 
     case = _load(args.case, args.set)
-    check_writable(args.out)
+    target = check_writable(args.out, not_same_as=[args.case])
+    _check_space(case, target)
+    if Path(args.out).is_symlink():
+        print(f"railvib: --out {args.out} is a symbolic link: writing its target {target}", file=sys.stderr)
     _warn(case)
     bar = _StepBar("railvib run")
     try:
         result = simulate(case, progress=bar.callback)
     finally:
         bar.close()
-    write_result(result, args.out)
+    write_result(result, args.out, not_same_as=[args.case])
     print(_summary(result))
     print(f"wrote {args.out}")
     return 0
+
+
+def _check_space(case, target: Path) -> None:
+    """Refuse a run whose result would not fit on the disk; say how large it will be."""
+    import shutil
+
+    size = case.estimated_output_bytes()
+    try:
+        free = shutil.disk_usage(target.parent if str(target.parent) else ".").free
+    except OSError:
+        return
+    if size > free:
+        raise OutputError(f"the result would be about {size / 1e9:.2f} GB but only {free / 1e9:.2f} GB are free where {str(target)!r} goes; raise output.every, set output.field_every = 0 or output.vehicles = false")
+    if size > 5e8:
+        print(f"railvib: the result will be about {size / 1e9:.2f} GB", file=sys.stderr)
 
 
 def cmd_plot(args) -> int:
@@ -159,7 +175,9 @@ def cmd_study(args) -> int:
         datasets[law] = res.to_xarray()
         print(f"{law}: solver {res.solver_seconds:.3f} s, run {time.perf_counter() - t0:.3f} s -> {path}")
     rows = peak_table(results, x_step, STUDY_WHEELSETS)
-    (out / "peaks.csv").write_text(rows_to_csv(rows), encoding="utf-8")
+    from .netcdf import write_atomically
+
+    write_atomically(out / "peaks.csv", lambda tmp: Path(tmp).write_text(rows_to_csv(rows), encoding="utf-8"))
     md = (
         f"# Contact-force extremes at the stiffness step at x = {x_step:g} m\n\n"
         f"Contact force in % of the static wheelset load (100 % = static): the three successive extremes "
@@ -167,7 +185,7 @@ def cmd_study(args) -> int:
         f"wheelset's. v = {case.train.speed:g} m/s, "
         f"dt = {case.solver.time_step:g} s.\n\n" + rows_to_markdown(rows)
     )
-    (out / "peaks.md").write_text(md, encoding="utf-8")
+    write_atomically(out / "peaks.md", lambda tmp: Path(tmp).write_text(md, encoding="utf-8"))
     files = plot_comparison(datasets, out, wheelsets=STUDY_WHEELSETS, section=section, x_step=x_step)
     print(md)
     for f in files:
@@ -261,17 +279,49 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that cleanup runs as for Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import warnings
+
+    from .errors import RailvibWarning
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.simplefilter("ignore", RailvibWarning)  # the commands print the case's warnings themselves
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() else None
     try:
         return args.func(args)
     except RailvibError as exc:
         print(f"railvib: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("railvib: interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, Terminated) as exc:
+        from .netcdf import remove_pending
+        from .simulate import cancel_all
+
+        cancel_all()
+        remove_pending()
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"railvib: {what}; no partial output was written (files from before are unchanged)", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    except BrokenPipeError:
+        # the reader of our output went away (railvib run ... | head): files are written already
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except OSError:
+            pass
+        return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

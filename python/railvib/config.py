@@ -18,13 +18,18 @@ from .errors import ABSENT, CaseError
 Check = Callable[[Any], "str | None"]
 
 
-def param(default: Any = dataclasses.MISSING, *, unit: str = "", doc: str = "", check: Check | None = None) -> Any:
+def param(
+    default: Any = dataclasses.MISSING, *, unit: str = "", doc: str = "", check: Check | None = None, plausible: tuple[float, float] | None = None, slip: str = ""
+) -> Any:
     """A dataclass field with a unit, a description and an optional value check.
 
     ``check(value)`` returns ``None`` when the value is allowed and otherwise a sentence
-    describing what is allowed.
+    describing what is allowed. ``plausible = (lo, hi)`` is the range of values seen on real
+    track and vehicles: a value outside it is allowed but warned about (see
+    :func:`plausibility_warnings`), with ``slip`` naming the unit slip it most likely is
+    (``slip.format(value=...)``).
     """
-    meta = {"unit": unit, "doc": doc, "check": check}
+    meta = {"unit": unit, "doc": doc, "check": check, "plausible": plausible, "slip": slip}
     if isinstance(default, (list, dict, set)):
         raise TypeError("use tuples for sequence defaults")
     return dataclasses.field(default=default, metadata=meta)
@@ -143,7 +148,7 @@ def _convert_kind(options: list[type], value: Any, path: str) -> Any:
     if "kind" not in value:
         raise CaseError(f"{path}.kind", ABSENT, "is missing; allowed kinds: " + ", ".join(repr(k) for k in kinds))
     kind = value["kind"]
-    if kind not in kinds:
+    if not isinstance(kind, str) or kind not in kinds:
         raise CaseError(f"{path}.kind", kind, "must be one of " + ", ".join(repr(k) for k in kinds))
     rest = {k: v for k, v in value.items() if k != "kind"}
     return from_dict(kinds[kind], rest, path)
@@ -203,6 +208,29 @@ def check_fields(obj: Any, path: str = "") -> None:
                     check_fields(v, f"{fpath}[{i}]")
 
 
+def plausibility_warnings(obj: Any, path: str = "") -> list[str]:
+    """A warning for every field of a dataclass tree whose value lies outside its plausible
+    range: the field, the value with its unit, the range, and the likely unit slip."""
+    out: list[str] = []
+    prefix = f"{path}." if path else ""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        fpath = f"{prefix}{f.name}"
+        rng = f.metadata.get("plausible")
+        if rng is not None and _finite(value) and not rng[0] <= value <= rng[1]:
+            unit = f.metadata.get("unit", "")
+            slip = f.metadata.get("slip", "")
+            hint = f"; {slip.format(value=value, kmh=3.6 * value, kg=1e3 * value, pa=1e9 * value, m4=1e-8 * value)}" if slip else ""
+            out.append(f"{fpath} = {value:g} {unit} is outside the usual range {rng[0]:g}-{rng[1]:g} {unit}{hint}")
+        if dataclasses.is_dataclass(value):
+            out.extend(plausibility_warnings(value, fpath))
+        elif isinstance(value, tuple):
+            for i, v in enumerate(value):
+                if dataclasses.is_dataclass(v):
+                    out.extend(plausibility_warnings(v, f"{fpath}[{i}]"))
+    return out
+
+
 def to_dict(obj: Any) -> dict:
     """A TOML-ready dict of a dataclass tree (``None`` fields are left out)."""
     out: dict[str, Any] = {}
@@ -251,6 +279,8 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
             continue
         if not _is_dataclass_type(tp):
             raise CaseError(f"--set {key}", value, f"{'.'.join(walked[:-1])!r} has no sub-keys")
+        if not isinstance(node, dict):
+            raise CaseError(f"--set {key}", value, f"{'.'.join(walked[:-1])!r} is {node!r} here (set earlier?), not a table, so it has no sub-keys")
         fields = {f.name for f in dataclasses.fields(tp)}
         if part == "kind" and last and getattr(tp, "KIND", None) is not None:
             node[part] = value  # switch the kind of a vehicle; its keys are re-checked

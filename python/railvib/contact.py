@@ -52,7 +52,7 @@ class Contact:
     law: str = param("linear-hertz", doc="contact law name (see railvib.contact.CONTACT_LAWS)")
     one_sided: bool = param(False, doc="no tension: the wheel lifts off when the compression would go negative")
     restitution: float = param(0.93, doc="coefficient of restitution e", check=interval(0.0, 1.0, lo_open=True))
-    youngs_modulus: float = param(2.1e11, unit="Pa", doc="Young's modulus of wheel and rail steel", check=positive)
+    youngs_modulus: float = param(2.1e11, unit="Pa", doc="Young's modulus of wheel and rail steel", check=positive, plausible=(1.5e11, 2.5e11), slip="GPa typed as Pa?")
     poisson_ratio: float = param(0.3, doc="Poisson's ratio of wheel and rail steel", check=interval(0.0, 0.5, hi_open=True))
     stiffness: float | None = param(None, unit="N/m", doc="per-wheel linear contact stiffness k_H (default: Esveld's formula)", check=positive)
     damping: float | None = param(None, unit="N s/m", doc="per-wheel linear contact damping d_H (default: hysteresis formula)", check=interval(0.0, math.inf))

@@ -26,6 +26,10 @@ class CaseError(RailvibError, ValueError):
         super().__init__(f"{field} = {shown}: {allowed}" if shown is not None else f"{field}: {allowed}")
 
 
+class RailvibWarning(UserWarning):
+    """A setting that is allowed but probably not meant (a unit slip, a coarse step, ...)."""
+
+
 class SimulationError(RailvibError, RuntimeError):
     """A simulation could not be completed."""
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -106,48 +107,129 @@ def result_to_dataset(result):
     return ds
 
 
-def check_writable(path: str | Path) -> Path:
-    """Fail early, with a clear error, if ``path`` cannot be written."""
+def _umask() -> int:
+    with _UMASK_LOCK:
+        mask = os.umask(0)
+        os.umask(mask)
+    return mask
+
+
+_UMASK_LOCK = threading.Lock()
+
+#: temporary files being written by this process (removed on an interrupt)
+_PENDING: set[str] = set()
+
+
+def output_target(path: str | Path) -> Path:
+    """The file that writing ``path`` replaces: the target of a symlink (railvib writes
+    through links, never replaces them), else ``path`` itself."""
     p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_symlink():
+        return Path(os.path.realpath(p))
+    return p
+
+
+def check_writable(path: str | Path, *, not_same_as: list[str | Path] = ()) -> Path:
+    """Fail early, with a clear error, if ``path`` cannot be written as a regular file.
+
+    ``not_same_as`` are input files (the case file) that the output must not replace."""
+    given = Path(path)
+    p = output_target(given)
     if p.exists() and p.is_dir():
-        raise OutputError(f"output path {str(p)!r} is a directory; give a file name such as result.nc")
+        raise OutputError(f"output path {str(given)!r} is a directory; give a file name such as result.nc")
+    if p.exists() and not p.is_file():
+        raise OutputError(f"output path {str(given)!r} is not a regular file (a device, pipe or socket); railvib writes regular files only")
+    for other in not_same_as:
+        try:
+            if Path(other).exists() and p.exists() and os.path.samefile(p, other):
+                raise OutputError(f"output path {str(given)!r} is the input file {str(other)!r}; writing it would destroy the input: give another --out")
+        except OSError:
+            pass
+        if os.path.abspath(p) == os.path.abspath(output_target(other)):
+            raise OutputError(f"output path {str(given)!r} is the input file {str(other)!r}; writing it would destroy the input: give another --out")
+    parent = p.parent if str(p.parent) else Path(".")
     if not parent.exists():
-        raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} does not exist")
+        raise OutputError(f"output path {str(given)!r}: the folder {str(parent)!r} does not exist")
     if not parent.is_dir():
-        raise OutputError(f"output path {str(p)!r}: {str(parent)!r} is not a folder")
+        raise OutputError(f"output path {str(given)!r}: {str(parent)!r} is not a folder")
     if not os.access(parent, os.W_OK):
-        raise OutputError(f"output path {str(p)!r}: the folder {str(parent)!r} is not writable")
+        raise OutputError(f"output path {str(given)!r}: the folder {str(parent)!r} is not writable")
     # permissions can say yes where the file system says no (read-only mounts, /proc): try it
     try:
         fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise OutputError(f"output path {str(p)!r}: cannot create files in {str(parent)!r} ({exc.strerror or exc})") from None
+        raise OutputError(f"output path {str(given)!r}: cannot create files in {str(parent)!r} ({exc.strerror or exc})") from None
     return p
 
 
-def write_dataset(ds, path: str | Path) -> Path:
-    """Write a Dataset to NetCDF atomically: a temporary file in the same folder, then rename."""
-    p = check_writable(path)
+def _remove_stale(parent: Path, name: str) -> None:
+    """Temporary files of ``name`` left by a writer that no longer runs (killed hard)."""
+    for stale in parent.glob(f".{name}.*.tmp"):
+        parts = stale.name[len(name) + 2 :].split(".")
+        try:
+            pid = int(parts[0])
+        except (ValueError, IndexError):
+            continue
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            try:
+                stale.unlink()
+            except OSError:
+                pass
+        except OSError:
+            pass
+
+
+def remove_pending() -> None:
+    """Remove this process's unfinished temporary files (on SIGINT/SIGTERM)."""
+    for tmp in list(_PENDING):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        _PENDING.discard(tmp)
+
+
+def write_atomically(path: str | Path, write, *, not_same_as: list[str | Path] = ()) -> Path:
+    """Write a file atomically: ``write(tmp)`` fills a temporary file in the same folder, which
+    then replaces the target (the target of a symlink). The old file stays intact if anything
+    fails or the process is interrupted; the new one gets the permissions the umask gives."""
+    p = check_writable(path, not_same_as=not_same_as)
+    parent = p.parent if str(p.parent) else Path(".")
+    _remove_stale(parent, p.name)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.{os.getpid()}.", suffix=".tmp", dir=parent)
         os.close(fd)
     except OSError as exc:
         raise OutputError(f"could not write {str(p)!r}: {exc.strerror or exc}") from None
+    _PENDING.add(tmp)
     try:
-        ds.to_netcdf(tmp)
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, p)
-    except Exception as exc:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
-        raise OutputError(f"could not write {str(p)!r}: {exc}") from exc
+        if isinstance(exc, Exception):
+            raise OutputError(f"could not write {str(p)!r}: {exc}") from exc
+        raise
+    finally:
+        _PENDING.discard(tmp)
     return p
 
 
-def write_result(result, path: str | Path) -> Path:
-    return write_dataset(result_to_dataset(result), path)
+def write_dataset(ds, path: str | Path, *, not_same_as: list[str | Path] = ()) -> Path:
+    """Write a Dataset to NetCDF atomically (see :func:`write_atomically`)."""
+    return write_atomically(path, ds.to_netcdf, not_same_as=not_same_as)
+
+
+def write_result(result, path: str | Path, *, not_same_as: list[str | Path] = ()) -> Path:
+    return write_dataset(result_to_dataset(result), path, not_same_as=not_same_as)
 
 
 def open_result(path: str | Path):

@@ -20,13 +20,14 @@ def _plt():
 
 
 def _save(fig, path: Path) -> Path:
+    from .netcdf import write_atomically
+
+    fmt = Path(path).suffix.lstrip(".") or "png"
     try:
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-    except OSError as exc:
-        raise OutputError(f"could not write figure {str(path)!r}: {exc}") from None
+        write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight", format=fmt))
     finally:
         _plt().close(fig)
-    return path
+    return Path(path)
 
 
 def _outdir(out: str | Path) -> Path:

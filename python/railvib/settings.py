@@ -13,7 +13,7 @@ from .integrators import SCHEMES, get_scheme
 class Solver:
     """Time integration of the coupled system (see :mod:`railvib.integrators`)."""
 
-    time_step: float = param(1e-4, unit="s", doc="time step dt", check=positive)
+    time_step: float = param(1e-4, unit="s", doc="time step dt", check=positive, plausible=(1e-7, 2e-3), slip="ms typed as s?")
     scheme: str = param("average-acceleration", doc="time integrator (railvib.integrators.SCHEMES)", check=one_of(*SCHEMES))
     beta: float | None = param(None, doc="Newmark beta (Newmark schemes only; overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
     gamma: float | None = param(None, doc="Newmark gamma (Newmark schemes only; overrides the scheme's)", check=interval(0.0, 1.0, lo_open=True))
@@ -24,7 +24,7 @@ class Solver:
     end_time: float | None = param(None, unit="s", doc="end of the run (default: the leading wheelset reaches x = L)", check=positive)
     newton_tolerance: float = param(1e-10, doc="contact-force residual tolerance, relative to the largest static load", check=positive)
     newton_max_iterations: int = param(30, doc="Newton iterations allowed per step", check=positive_int)
-    divergence_limit: float = param(1.0, unit="m", doc="a displacement beyond this stops the run as diverged", check=positive)
+    divergence_limit: float = param(1.0, unit="m", doc="a displacement beyond this stops the run as diverged (checked every step)", check=interval(0.0, 10.0, lo_open=True))
 
     def validate(self, path: str = "solver") -> None:
         """Scheme parameters are tagged by the scheme: those of another scheme are rejected."""

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import threading
 import time as _time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +13,7 @@ from . import _core
 from .beam import assemble_track, core_track
 from .case import Case
 from .contact import get_law
-from .errors import ABSENT, CaseError, ConvergenceError, DivergenceError, SimulationError
+from .errors import ABSENT, CaseError, ConvergenceError, DivergenceError, RailvibWarning, SimulationError
 from .result import Result
 
 
@@ -125,21 +127,48 @@ def core_problem(case: Case, initial_state: InitialState | None = None) -> dict:
     )
 
 
-def _run_core(kwargs: dict, n_steps: int, progress):
-    """Call the core; with ``progress(done, total)`` the core runs in a worker thread (it
-    releases the GIL) while this thread reports its step counter."""
-    if progress is None:
-        return _core.simulate(**kwargs)
-    from concurrent.futures import ThreadPoolExecutor, wait
+_ACTIVE: set = set()
+_ACTIVE_LOCK = threading.Lock()
 
+
+def cancel_all() -> None:
+    """Ask every core run of this process to stop (it does within about a thousand steps)."""
+    with _ACTIVE_LOCK:
+        for counter in _ACTIVE:
+            counter.cancel()
+
+
+def _run_core(kwargs: dict, n_steps: int, progress):
+    """Call the core with a progress counter and a cancel flag. In the main thread the core
+    runs in a worker thread (it releases the GIL) so that Ctrl-C and SIGTERM are handled at
+    once: the run is cancelled, the worker waited for, and the interrupt raised again."""
     counter = _core.Progress()
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with _ACTIVE_LOCK:
+        _ACTIVE.add(counter)
+    try:
+        if threading.current_thread() is not threading.main_thread():
+            return _core.simulate(progress=counter, **kwargs)
+        from concurrent.futures import ThreadPoolExecutor, wait
+
+        pool = ThreadPoolExecutor(max_workers=1)
         future = pool.submit(_core.simulate, progress=counter, **kwargs)
-        while not wait([future], timeout=0.1).done:
-            progress(counter.steps(), n_steps)
+        try:
+            while not wait([future], timeout=0.1).done:
+                if progress is not None:
+                    progress(counter.steps(), n_steps)
+        except BaseException:
+            counter.cancel()
+            wait([future])
+            raise
+        finally:
+            pool.shutdown(wait=True)
         raw = future.result()
-    progress(n_steps, n_steps)
-    return raw
+        if progress is not None:
+            progress(n_steps, n_steps)
+        return raw
+    finally:
+        with _ACTIVE_LOCK:
+            _ACTIVE.discard(counter)
 
 
 def simulate(case: Case, initial_state: InitialState | None = None, progress=None) -> Result:
@@ -151,13 +180,23 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
     Raises :class:`~railvib.errors.CaseError` for invalid input and
     :class:`~railvib.errors.DivergenceError` when the response blows up.
     """
+    if not isinstance(case, Case):
+        raise CaseError("simulate(case)", case, "must be a railvib.Case; load one with railvib.load_case(path) or railvib.example_case()")
+    if initial_state is not None and not isinstance(initial_state, InitialState):
+        raise CaseError("simulate(initial_state)", initial_state, "must be a railvib.InitialState or None")
+    if progress is not None and not callable(progress):
+        raise CaseError("simulate(progress)", progress, "must be a function progress(steps_done, total_steps) or None")
     case.validate()
+    for message in case.warnings():
+        warnings.warn(message, RailvibWarning, stacklevel=2)
     layout = case.train.layout()
     _, _, k_contact, d_contact = contact_laws(case, layout)
     n_steps = case.n_steps
     t0 = _time.perf_counter()
     try:
         raw = _run_core(core_problem(case, initial_state), n_steps, progress)
+    except _core.InterruptedError:
+        raise KeyboardInterrupt from None
     except _core.DivergedError as exc:
         raise DivergenceError(f"{exc}; try a smaller solver.time_step or check the case parameters") from None
     except _core.NewtonError as exc:

@@ -16,16 +16,20 @@ from .config import interval, nonnegative, one_of, param, positive, positive_int
 from .errors import CaseError
 
 
+#: the most beam elements a track may have (the core's limit too)
+MAX_ELEMENTS = 10_000_000
+
+
 @dataclass(frozen=True)
 class Rail:
     """One rail; the track beam carries ``count`` of them in parallel."""
 
-    youngs_modulus: float = param(unit="Pa", doc="Young's modulus of the rail steel", check=positive)
-    second_moment: float = param(unit="m^4", doc="second moment of area of one rail", check=positive)
-    mass_per_length: float = param(unit="kg/m", doc="mass of one rail per metre", check=positive)
+    youngs_modulus: float = param(unit="Pa", doc="Young's modulus of the rail steel", check=positive, plausible=(1.5e11, 2.5e11), slip="GPa typed as Pa? ({value:g} GPa = {pa:g} Pa)")
+    second_moment: float = param(unit="m^4", doc="second moment of area of one rail", check=positive, plausible=(3e-6, 1e-4), slip="cm^4 typed as m^4? ({value:g} cm^4 = {m4:g} m^4)")
+    mass_per_length: float = param(unit="kg/m", doc="mass of one rail per metre", check=positive, plausible=(15.0, 100.0), slip="the mass of both rails, or of the whole track?")
     poisson_ratio: float = param(0.3, doc="Poisson's ratio of the rail steel", check=interval(0.0, 0.5, hi_open=True))
-    head_radius: float = param(0.3, unit="m", doc="transverse radius of the rail head (Hertz contact)", check=positive)
-    retardation_time: float = param(0.0, unit="s", doc="Kelvin-Voigt retardation time mu of the rail", check=nonnegative)
+    head_radius: float = param(0.3, unit="m", doc="transverse radius of the rail head (Hertz contact)", check=positive, plausible=(0.05, 1.0), slip="mm typed as m?")
+    retardation_time: float = param(0.0, unit="s", doc="Kelvin-Voigt retardation time mu of the rail", check=nonnegative, plausible=(0.0, 1e-2))
     count: int = param(2, doc="number of rails carried by the beam", check=positive_int)
     section_modulus: float | None = param(
         None, unit="m^3", doc="elastic section modulus of one rail at the foot (gives rail stress)", check=positive
@@ -38,8 +42,8 @@ class FoundationSegment:
 
     start: float = param(unit="m", doc="start of the segment", check=nonnegative)
     end: float = param(unit="m", doc="end of the segment", check=positive)
-    stiffness: float = param(unit="N/m^2", doc="foundation stiffness per unit length k", check=nonnegative)
-    damping: float = param(0.0, unit="N s/m^2", doc="foundation damping per unit length c", check=nonnegative)
+    stiffness: float = param(unit="N/m^2", doc="foundation stiffness per unit length k", check=nonnegative, plausible=(1e6, 1e10), slip="kN/m^2 or MN/m^2 typed as N/m^2?")
+    damping: float = param(0.0, unit="N s/m^2", doc="foundation damping per unit length c", check=nonnegative, plausible=(0.0, 1e7))
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,7 @@ class Track:
     """The deformable track section ``[0, length]`` and its beam finite-element mesh."""
 
     length: float = param(unit="m", doc="length L of the deformable track", check=positive)
-    element_length: float = param(unit="m", doc="beam element length l (must divide the track length)", check=positive)
+    element_length: float = param(unit="m", doc="beam element length l (must divide the track length)", check=positive, plausible=(0.01, 2.0), slip="elements this long cannot resolve the rail's bending between sleepers (0.1-0.5 m is usual)")
     rail: Rail = param(doc="rail properties")
     foundation: tuple[FoundationSegment, ...] = param(doc="foundation segments covering [0, length] in order")
     boundary: str = param("clamped", doc="beam end conditions: clamped (w = w' = 0) or pinned (w = 0)", check=one_of("clamped", "pinned"))
@@ -77,6 +81,14 @@ class Track:
     def validate(self, path: str = "track") -> None:
         """Cross-field checks: the mesh divides the track, segments tile it exactly."""
         n = self.length / self.element_length
+        if not n <= MAX_ELEMENTS:
+            raise CaseError(
+                f"{path}.element_length",
+                self.element_length,
+                f"gives {n:.3g} elements on the {self.length:g} m track; at most {MAX_ELEMENTS:.0e} are allowed (a 1,000 km line at 0.1 m elements)",
+            )
+        if n < 2 - 1e-9:
+            raise CaseError(f"{path}.element_length", self.element_length, f"must be at most half the track length {self.length:g} m (the beam needs at least 2 elements)")
         if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
             raise CaseError(
                 f"{path}.element_length",

@@ -8,8 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import finite, nonnegative, param, positive
-from .errors import CaseError
+from .errors import ABSENT, CaseError
 from .vehicle import Vehicle
+
+
+#: the most vehicles (or moving masses and loads) a train may have
+MAX_VEHICLES = 10_000
 
 
 @dataclass(frozen=True)
@@ -19,10 +23,11 @@ class Train:
     Wheelset ``j`` is at ``s_j(t) = start_position + speed * t - d_j`` with ``d_j`` its
     distance behind the leading wheelset."""
 
-    speed: float = param(unit="m/s", doc="constant train speed v (toward +x)", check=nonnegative)
+    speed: float = param(unit="m/s", doc="constant train speed v (toward +x)", check=nonnegative, plausible=(0.0, 140.0), slip="km/h typed as m/s? it is {kmh:.0f} km/h")
     vehicles: tuple[Vehicle, ...] = param(doc="vehicles from the front of the train")
     start_position: float = param(0.0, unit="m", doc="position of the leading wheelset at t = 0", check=finite)
-    gravity: float = param(9.81, unit="m/s^2", doc="acceleration of gravity g", check=positive)
+    supercritical: bool = param(False, doc="allow a speed at or above the track's critical speed (a deliberate study of the critical regime)")
+    gravity: float = param(9.81, unit="m/s^2", doc="acceleration of gravity g", check=positive, plausible=(9.7, 9.9))
 
     def with_speed(self, speed: float) -> "Train":
         """A copy of this train running at another speed."""
@@ -38,6 +43,18 @@ class Train:
     def validate(self, path: str = "train") -> None:
         if not self.vehicles:
             raise CaseError(f"{path}.vehicles", [], "must list at least one vehicle")
+        total = 0
+        for i, v in enumerate(self.vehicles):
+            try:
+                with np.errstate(all="ignore"):
+                    q = v.static_loads(self.gravity)
+            except np.linalg.LinAlgError:
+                q = np.array([np.nan])
+            if not np.all(np.isfinite(q)) or np.any(q <= 0):
+                raise CaseError(f"{path}.vehicles[{i}]", ABSENT, f"has no physical static equilibrium on rigid track (static wheelset loads {np.round(q, 1).tolist()} N); check its masses, lengths and suspension")
+            total += v.count
+            if total > MAX_VEHICLES:
+                raise CaseError(f"{path}.vehicles[{i}].count", v.count, f"makes a train of more than {MAX_VEHICLES} vehicles, the most railvib takes")
         n_entries = len(self.vehicles)
         for i, v in enumerate(self.vehicles):
             followed = v.count > 1 or i < n_entries - 1

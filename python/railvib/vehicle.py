@@ -37,18 +37,18 @@ class TenDofVehicle:
 
     KIND: ClassVar[str] = "ten-dof"
 
-    body_mass: float = param(unit="kg", doc="car body mass Mc", check=positive)
-    body_pitch_inertia: float = param(unit="kg m^2", doc="car body pitch inertia Jc", check=positive)
-    bogie_mass: float = param(unit="kg", doc="bogie mass Mb", check=positive)
-    bogie_pitch_inertia: float = param(unit="kg m^2", doc="bogie pitch inertia Jb", check=positive)
-    wheelset_mass: float = param(unit="kg", doc="wheelset mass Mw", check=positive)
-    half_bogie_distance: float = param(unit="m", doc="lc: half the distance between bogie centres", check=positive)
-    half_wheelbase: float = param(unit="m", doc="lb: half the bogie wheelbase", check=positive)
-    secondary_stiffness: float = param(unit="N/m", doc="ks per bogie", check=positive)
+    body_mass: float = param(unit="kg", doc="car body mass Mc", check=positive, plausible=(5e3, 1.5e5), slip="tonnes typed as kg? ({value:g} t = {kg:g} kg)")
+    body_pitch_inertia: float = param(unit="kg m^2", doc="car body pitch inertia Jc", check=positive, plausible=(1e4, 1e7))
+    bogie_mass: float = param(unit="kg", doc="bogie mass Mb", check=positive, plausible=(3e2, 2e4), slip="tonnes typed as kg?")
+    bogie_pitch_inertia: float = param(unit="kg m^2", doc="bogie pitch inertia Jb", check=positive, plausible=(1e2, 1e5))
+    wheelset_mass: float = param(unit="kg", doc="wheelset mass Mw", check=positive, plausible=(2e2, 5e3), slip="tonnes typed as kg?")
+    half_bogie_distance: float = param(unit="m", doc="lc: half the distance between bogie centres", check=positive, plausible=(1.0, 15.0), slip="the full distance, or mm?")
+    half_wheelbase: float = param(unit="m", doc="lb: half the bogie wheelbase", check=positive, plausible=(0.4, 2.0), slip="the full wheelbase, or mm?")
+    secondary_stiffness: float = param(unit="N/m", doc="ks per bogie", check=positive, plausible=(1e4, 1e8), slip="kN/m typed as N/m?")
     secondary_damping: float = param(unit="N s/m", doc="cs per bogie", check=nonnegative)
-    primary_stiffness: float = param(unit="N/m", doc="kp per wheelset", check=positive)
+    primary_stiffness: float = param(unit="N/m", doc="kp per wheelset", check=positive, plausible=(1e5, 1e9), slip="kN/m typed as N/m?")
     primary_damping: float = param(unit="N s/m", doc="cp per wheelset", check=nonnegative)
-    wheel_radius: float = param(0.46, unit="m", doc="wheel rolling radius (Hertz contact)", check=positive)
+    wheel_radius: float = param(0.46, unit="m", doc="wheel rolling radius (Hertz contact)", check=positive, plausible=(0.2, 0.7), slip="the diameter, or mm?")
     count: int = param(1, doc="number of consecutive identical vehicles", check=positive_int)
     pitch: float | None = param(
         None, unit="m", doc="distance from this vehicle's first wheelset to the next vehicle's first wheelset", check=positive
@@ -133,7 +133,7 @@ class MovingMass:
 
     KIND: ClassVar[str] = "moving-mass"
 
-    mass: float = param(unit="kg", doc="the moving mass", check=positive)
+    mass: float = param(unit="kg", doc="the moving mass", check=positive, plausible=(10.0, 2e5), slip="tonnes typed as kg?")
     extra_load: float = param(0.0, unit="N", doc="constant downward force added to the weight", check=nonnegative)
     wheel_radius: float = param(0.46, unit="m", doc="wheel radius (Hertz contact)", check=positive)
     count: int = param(1, doc="number of consecutive identical masses", check=positive_int)

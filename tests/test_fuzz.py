@@ -1,0 +1,128 @@
+"""Fuzzing the case loader and the ``--set`` parser: whatever a user types, the only
+exception is railvib's own (a CaseError naming the field), never a TypeError or a crash."""
+
+import copy
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import railvib
+from railvib.case import case_from_dict, parse_set_options
+from railvib.config import to_dict
+from railvib.errors import RailvibError
+
+REFERENCE = to_dict(railvib.example_case())
+
+scalars = st.one_of(
+    st.booleans(),
+    st.integers(min_value=-(10**20), max_value=10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+)
+values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=8), inner, max_size=3)), max_leaves=6)
+
+
+def paths(node, prefix=()):
+    """Every path to a table entry or list item of the case dictionary."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield prefix + (k,)
+            yield from paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield prefix + (i,)
+            yield from paths(v, prefix + (i,))
+
+
+ALL_PATHS = list(paths(REFERENCE))
+
+
+@st.composite
+def mutated_case(draw):
+    data = copy.deepcopy(REFERENCE)
+    for _ in range(draw(st.integers(1, 3))):
+        path = draw(st.sampled_from(ALL_PATHS))
+        node = data
+        try:
+            for p in path[:-1]:
+                node = node[p]
+            action = draw(st.sampled_from(["replace", "delete", "add"]))
+            if action == "replace":
+                node[path[-1]] = draw(values)
+            elif action == "delete" and isinstance(node, dict):
+                del node[path[-1]]
+            elif isinstance(node, dict):
+                node[draw(st.text(max_size=8))] = draw(values)
+        except (KeyError, IndexError, TypeError):
+            pass  # an earlier mutation changed the shape: keep what we have
+    return data
+
+
+def only_railvib_errors(f):
+    try:
+        f()
+    except RailvibError:
+        pass
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_case())
+def test_loader_raises_only_railvib_errors(data):
+    only_railvib_errors(lambda: case_from_dict(data))
+
+
+set_keys = st.one_of(
+    st.sampled_from([".".join(str(p) for p in path) for path in ALL_PATHS]),
+    st.text(alphabet="abcdefghijklmnopqrstuvwxyz_.[]0123456789", max_size=30),
+)
+set_values = st.one_of(st.text(max_size=20), st.sampled_from(["80", "1e308", "-1", "nan", "inf", "[1, 2]", "{a = 1}", "true", '"x"', "[", "10**18", "1e-300"]))
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(set_keys, set_values), min_size=1, max_size=3))
+def test_set_options_raise_only_railvib_errors(pairs):
+    case = railvib.example_case()
+    only_railvib_errors(lambda: case.with_overrides(parse_set_options([f"{k}={v}" for k, v in pairs])))
+
+
+def _leaf(data, path):
+    node = data
+    for p in path:
+        node = node[p]
+    return node
+
+
+NUMERIC_PATHS = [p for p in ALL_PATHS if isinstance(_leaf(REFERENCE, p), (int, float)) and not isinstance(_leaf(REFERENCE, p), bool)]
+odd_numbers = st.one_of(
+    st.sampled_from([0, -1, 1e-300, 1e300, math.inf, -math.inf, math.nan, 10**18, 1e-9, 1e9]),
+    st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+)
+
+
+@st.composite
+def numeric_mutation(draw):
+    data = copy.deepcopy(REFERENCE)
+    for _ in range(draw(st.integers(1, 2))):
+        path = draw(st.sampled_from(NUMERIC_PATHS))
+        node = _leaf(data, path[:-1])
+        old = node[path[-1]]
+        node[path[-1]] = draw(st.one_of(odd_numbers, st.sampled_from([old * 10, old / 10, old * 1000, -old])))
+    return data
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(numeric_mutation())
+def test_odd_numbers_are_refused_or_run_cleanly(data):
+    """A numeric entry set to an odd value: the case is refused with a railvib error, or a short
+    run of it finishes (or stops with a railvib error) without a traceback or a non-finite
+    result."""
+    import numpy as np
+
+    try:
+        case = case_from_dict(data).with_overrides({"solver.end_time": 4e-4, "output.field_every": 0})
+        res = railvib.simulate(case)
+    except RailvibError:
+        return
+    assert np.all(np.isfinite(res.contact_force))
