@@ -214,29 +214,51 @@ def cmd_sweep(args) -> int:
             raise CaseError("--window", args.window, "must be START:END in metres, e.g. 48:70") from None
         window = (a, b)
     window = check_window(case, window)
+    from .case import _ranges
+    from .sweep import check_grid
+
+    check_grid(case, axes, args.max_cases)
     _warn(case)
-    out = check_writable(args.out)
+
+    layout = case.train.layout()
+    reach = case.train.start_position - layout.offsets + case.train.speed * case.end_time
+    short = [j + 1 for j in range(layout.n_wheelsets) if reach[j] < window[0]]
+    if short and "train.speed" not in {a.key for a in axes} and "solver.end_time" not in {a.key for a in axes}:
+        print(f"railvib: warning: wheelset(s) {_ranges(short)} never reach the metrics window [{window[0]:g}, {window[1]:g}] m before the run ends (t = {case.end_time:g} s); their metrics will be NaN", file=sys.stderr)
+    out = check_writable(args.out, not_same_as=[args.case])
     figure = Path(args.figure) if args.figure else out.with_suffix(".png")
-    n_runs = 1
-    for a in axes:
-        n_runs *= len(a.values)
+    check_writable(figure, not_same_as=[args.case])
+    from .sweep import failure_summary, grid_size
+
+    n_runs = grid_size(axes)
     workers = args.workers or os.cpu_count() or 1
-    print(f"running {n_runs} cases on {min(workers, n_runs)} threads", file=sys.stderr)
+    store = out.with_name(out.stem + ".cases")
+    resumed = len(list(store.glob("case-*.nc"))) if args.resume and store.is_dir() else 0
+    print(f"running {n_runs} cases on {min(workers, n_runs)} threads" + (f" ({resumed} finished cases in {store} are read back)" if resumed else ""), file=sys.stderr)
     bar = None
     if sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=n_runs, desc="railvib sweep", file=sys.stderr, leave=False)
     t0 = time.perf_counter()
-    ds = run_sweep(case, axes, window=window, workers=workers, on_done=(lambda done, total: bar.update(1)) if bar else None)
-    if bar:
-        bar.close()
-    write_dataset(ds, out)
+    try:
+        ds = run_sweep(
+            case, axes, window=window, workers=workers, on_done=(lambda done, total: bar.update(1)) if bar else None,
+            store=str(store), resume=args.resume, max_cases=args.max_cases,
+        )
+    finally:
+        if bar:
+            bar.close()
+    write_dataset(ds, out, not_same_as=[args.case])
     plot_sweep(ds, figure)
     print(f"{n_runs} runs in {time.perf_counter() - t0:.1f} s; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
     print(onset_summary(ds))
-    print(f"wrote {out}")
+    print(f"wrote {out} (finished cases are kept in {store}; --resume reuses them)")
     print(f"wrote {figure}")
+    failures = failure_summary(ds)
+    if failures:
+        print(f"railvib: {failures}", file=sys.stderr)
+        return 3
     return 0
 
 
@@ -268,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--window", metavar="START:END", help="track window [m] for the metrics, inside [0, track length] (default: 2 m before to 20 m after the stiffness step, else the whole track)")
     w.add_argument("--workers", type=int, help="parallel runs, >= 1 (default: all cores)")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case entry (repeatable)")
+    w.add_argument("--resume", action="store_true", help="reuse the finished cases kept next to --out (OUT.cases/) and run only the rest")
+    w.add_argument("--max-cases", type=int, default=10_000, help="refuse grids larger than this (default 10000)")
     w.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("study", help="run a shipped study")

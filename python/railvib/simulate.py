@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time as _time
 import warnings
@@ -40,17 +41,27 @@ def contact_laws(case: Case, layout) -> tuple[list[str], np.ndarray, np.ndarray,
             names.append("linear")
             continue
         wheel_load = layout.static_loads[j] / 2
-        p = law.wheel_parameters(
-            case.contact,
-            wheel_load=wheel_load,
-            wheel_mass=layout.wheelset_masses[j] / 2,
-            wheel_radius=layout.wheel_radii[j],
-            rail_radius=case.track.rail.head_radius,
-        )
-        name, par = law.core_law(p, case.contact.one_sided)
+        try:
+            p = law.wheel_parameters(
+                case.contact,
+                wheel_load=wheel_load,
+                wheel_mass=layout.wheelset_masses[j] / 2,
+                wheel_radius=layout.wheel_radii[j],
+                rail_radius=case.track.rail.head_radius,
+            )
+            name, par = law.core_law(p, case.contact.one_sided)
+            k[j], d[j] = 2 * p.tangent_stiffness(wheel_load), 2 * p.static_damping()
+        except (OverflowError, ZeroDivisionError, ValueError):
+            par = [math.nan]
+        if not (np.all(np.isfinite(par)) and np.isfinite(k[j]) and k[j] > 0 and np.isfinite(d[j])):
+            raise CaseError(
+                "contact",
+                case.contact.law,
+                f"the contact stiffness of wheelset {j + 1} cannot be computed from these values (static wheel load {wheel_load:.4g} N, "
+                f"wheel radius {layout.wheel_radii[j]:.4g} m, rail head radius {case.track.rail.head_radius:.4g} m); check contact.youngs_modulus, the radii and the vehicle masses",
+            )
         names.append(name)
         params[j] = par
-        k[j], d[j] = 2 * p.tangent_stiffness(wheel_load), 2 * p.static_damping()
     return names, params, k, d
 
 

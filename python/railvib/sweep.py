@@ -9,6 +9,8 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import threading
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -16,7 +18,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .case import Case, parse_set_value
-from .errors import CaseError
+from .errors import ABSENT, CaseError, RailvibError, RailvibWarning
 from .result import Result
 from .study import stiffness_step_position
 
@@ -119,6 +121,68 @@ METRIC_ATTRS = {
 }
 
 
+#: the most grid cases a sweep runs unless told otherwise (``max_cases``, ``--max-cases``)
+MAX_CASES = 10_000
+
+
+def grid_size(axes: list[Axis]) -> int:
+    n = 1
+    for a in axes:
+        n *= len(a.values)
+    return n
+
+
+def _grid_case(case: Case, keys: list[str], combo: tuple) -> Case:
+    try:
+        return case.with_overrides(dict(zip(keys, combo)))
+    except CaseError as exc:
+        field = exc.field[6:] if exc.field.startswith("--set ") else exc.field
+        raise CaseError(f"--vary {field}", exc.value, exc.allowed) from None
+
+
+def check_grid(case: Case, axes: list[Axis], max_cases: int = MAX_CASES) -> None:
+    """The checks a grid passes before anything runs: at least one axis, each key once, at
+    most ``max_cases`` cases, and every value usable (see :func:`_check_axis_values`)."""
+    if not axes:
+        raise CaseError("--vary", None, "give at least one key to vary")
+    keys = [a.key for a in axes]
+    if len(set(keys)) != len(keys):
+        raise CaseError("--vary", keys, "each key may be varied only once")
+    n_cases = grid_size(axes)
+    if n_cases > max_cases:
+        raise CaseError("--vary", f"{n_cases} grid cases", f"is more than {max_cases}; give --max-cases {n_cases} (max_cases=) if you mean it")
+    _check_axis_values(case, axes)
+
+
+def _check_axis_values(case: Case, axes: list[Axis], tries: int = 50) -> None:
+    """Fail fast on a key or value that no grid point can take (a typo in a key or a law
+    name): each value of each axis must validate with some combination of the other axes
+    (at most ``tries`` of them are tried). Costs the sum of the axis lengths, not their product;
+    combinations that fail only together are recorded per grid point as the sweep runs."""
+    keys = [a.key for a in axes]
+    for k, axis in enumerate(axes):
+        others = [a.values for j, a in enumerate(axes) if j != k]
+        for v in axis.values:
+            error = None
+            for rest in itertools.islice(itertools.product(*others), tries):
+                combo = list(rest)
+                combo.insert(k, v)
+                try:
+                    _grid_case(case, keys, tuple(combo))
+                    error = None
+                    break
+                except CaseError as exc:
+                    error = error or exc
+            if error is not None:
+                raise error
+
+
+def _failed_metrics(n_w: int) -> dict[str, np.ndarray]:
+    out = {name: np.full(n_w, np.nan) for name in METRIC_ATTRS}
+    out["contact_loss_count"] = np.full(n_w, -1)
+    return out
+
+
 def run_sweep(
     case: Case,
     axes: list[Axis],
@@ -126,60 +190,104 @@ def run_sweep(
     window: tuple[float, float] | None = None,
     workers: int | None = None,
     on_done: Callable[[int, int], Any] | None = None,
+    store: str | None = None,
+    resume: bool = False,
+    max_cases: int = MAX_CASES,
 ):
     """Run the grid of ``axes`` over ``case`` and return an xarray Dataset of the metrics,
-    dimensions ``(*axes, wheelset)``. Every grid case is validated before any is run."""
+    dimensions ``(*axes, wheelset)``, with ``status`` (0 ok, 1 failed) and ``message`` per grid
+    point: a case that fails (an invalid combination, a diverging run) is recorded and the
+    others go on. The first grid case is validated before any runs (a typo in a key stops the
+    sweep at once); the others are built as they run.
+
+    With ``store`` (a folder), each finished case is written there as it finishes; with
+    ``resume``, cases already in the store are read back instead of run, so an interrupted
+    sweep ends with every case exactly once and the same dataset as an uninterrupted one."""
     import xarray as xr
 
     from .simulate import simulate
+    from .store import STATUS_FAILED, STATUS_OK, CaseStore, case_key
 
-    if not axes:
-        raise CaseError("--vary", None, "give at least one key to vary")
+    check_grid(case, axes, max_cases)
     keys = [a.key for a in axes]
-    if len(set(keys)) != len(keys):
-        raise CaseError("--vary", keys, "each key may be varied only once")
+    n_cases = grid_size(axes)
+    if resume and store is None:
+        raise CaseError("--resume", ABSENT, "needs the sweep's case store (--out names it)")
     window = check_window(case, window)
     grid = list(itertools.product(*[a.values for a in axes]))
-    cases = []
-    for combo in grid:
-        overrides = dict(zip(keys, combo))
-        try:
-            cases.append(case.with_overrides(overrides))
-        except CaseError as exc:
-            if exc.field.startswith("--set "):
-                raise CaseError(f"--vary {exc.field[6:]}", exc.value, exc.allowed) from None
-            raise CaseError(f"--vary {exc.field}", exc.value, exc.allowed) from None
+    n_w = case.train.layout().n_wheelsets
+    cases_store = CaseStore(store) if store is not None else None
+    done_lock = threading.Lock()
     n_done = 0
 
-    def one(c: Case):
-        return run_metrics(simulate(c), window)
-
-    results = []
-    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for metrics in pool.map(one, cases):
-            results.append(metrics)
+    def one(combo: tuple) -> tuple[dict, int, str]:
+        nonlocal n_done
+        try:
+            c = _grid_case(case, keys, combo)
+        except CaseError as exc:
+            result = (_failed_metrics(n_w), STATUS_FAILED, str(exc))
+            key = None
+        else:
+            key = case_key(c.to_toml(), window)
+            if cases_store is not None and resume and cases_store.has(key):
+                try:
+                    result = cases_store.load(key)
+                except KeyError:
+                    result = None
+                else:
+                    key = None  # nothing to write
+            else:
+                result = None
+            if result is None:
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", RailvibWarning)
+                        result = (run_metrics(simulate(c), window), STATUS_OK, "")
+                except RailvibError as exc:
+                    result = (_failed_metrics(n_w), STATUS_FAILED, f"{exc.__class__.__name__}: {exc}")
+        if cases_store is not None and key is not None:
+            cases_store.save(key, *result)
+        with done_lock:
             n_done += 1
             if on_done is not None:
-                on_done(n_done, len(cases))
-    n_w = len(results[0]["peak_max_percent"])
+                on_done(n_done, n_cases)
+        return result
+
+    results = []
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    try:
+        for r in pool.map(one, grid):
+            results.append(r)
+    except BaseException:
+        from .simulate import cancel_all
+
+        pool.shutdown(wait=False, cancel_futures=True)
+        cancel_all()
+        raise
+    finally:
+        pool.shutdown(wait=True)
     shape = tuple(len(a.values) for a in axes) + (n_w,)
     dims = tuple(keys) + ("wheelset",)
     data = {}
     for name, (unit, doc) in METRIC_ATTRS.items():
-        arr = np.array([r[name] for r in results]).reshape(shape)
+        arr = np.array([r[0][name] for r in results]).reshape(shape)
         data[name] = (dims, arr, {"units": unit, "long_name": doc})
+    grid_shape = shape[:-1]
+    data["status"] = (dims[:-1], np.array([r[1] for r in results], dtype=np.int8).reshape(grid_shape), {"units": "1", "long_name": "0: the case ran; 1: it failed (see message)"})
+    data["message"] = (dims[:-1], np.array([r[2] for r in results], dtype=str).reshape(grid_shape), {"long_name": "why a case failed (empty when it ran)"})
     coords = {a.key: (a.key, np.array(a.values, dtype=object if any(isinstance(v, str) for v in a.values) else None)) for a in axes}
     coords["wheelset"] = ("wheelset", np.arange(1, n_w + 1))
     ds = xr.Dataset(data, coords=coords)
     for a in axes:
         if all(isinstance(v, str) for v in a.values):
             ds = ds.assign_coords({a.key: np.array(a.values, dtype=str)})
-    any_loss = (ds["contact_loss_count"] > 0).any("wheelset")
+    ok = ds["status"] == STATUS_OK
+    any_loss = ((ds["contact_loss_count"] > 0).any("wheelset")) & ok
     if "train.speed" in keys:
         speed = ds["train.speed"]
         onset = speed.where(any_loss).min("train.speed", skipna=True)
         ds["contact_loss_onset_speed"] = onset.assign_attrs(units="m/s", long_name="lowest swept speed with a contact loss in the window (NaN: none)")
-        ds["highest_speed_without_loss"] = speed.where(~any_loss).max("train.speed", skipna=True).assign_attrs(units="m/s", long_name="highest swept speed without contact loss")
+        ds["highest_speed_without_loss"] = speed.where(~any_loss & ok).max("train.speed", skipna=True).assign_attrs(units="m/s", long_name="highest swept speed without contact loss")
     from . import __version__
 
     ds.attrs.update(
@@ -189,10 +297,24 @@ def run_sweep(
             "window_start_m": window[0],
             "window_end_m": window[1],
             "varied": ", ".join(f"{a.key} = {list(a.values)}" for a in axes),
-            "conventions": "contact force metrics per wheelset while it is inside the window; percentages of the static load",
+            "failed_cases": int((ds["status"] != STATUS_OK).sum()),
+            "conventions": "contact force metrics per wheelset while it is inside the window; percentages of the static load; failed cases hold NaN (count -1)",
         }
     )
     return ds
+
+
+def failure_summary(ds) -> str:
+    """Lines naming each failed grid point and why (empty when none failed)."""
+    failed = np.argwhere(ds["status"].values != 0)
+    dims = ds["status"].dims
+    lines = []
+    for idx in failed[:20]:
+        point = ", ".join(f"{d} = {_toml(ds[d].values[i])}" for d, i in zip(dims, idx))
+        lines.append(f"  failed: {point}: {ds['message'].values[tuple(idx)]}")
+    if len(failed) > 20:
+        lines.append(f"  ... and {len(failed) - 20} more")
+    return "\n".join(([f"{len(failed)} of {ds['status'].size} cases failed:"] if len(failed) else []) + lines)
 
 
 def _toml(v) -> str:

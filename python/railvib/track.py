@@ -12,6 +12,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+
 from .config import interval, nonnegative, one_of, param, positive, positive_int
 from .errors import CaseError
 
@@ -125,8 +127,9 @@ class Track:
 
 def critical_speed(track: Track, x: float = 0.0) -> float:
     """Critical speed of a constant moving load on the undamped Winkler beam: (4 k EJ / m^2)^(1/4) [m/s]."""
-    k = track.foundation_at(x).stiffness
-    return (4 * k * track.bending_stiffness / track.mass_per_length**2) ** 0.25
+    k = np.float64(track.foundation_at(x).stiffness)
+    with np.errstate(all="ignore"):  # extreme inputs give 0 or inf, not an exception
+        return float(np.sqrt(2.0) * (k * np.float64(track.bending_stiffness)) ** 0.25 / np.sqrt(np.float64(track.mass_per_length)))
 
 
 __all__ = ["Rail", "FoundationSegment", "Track", "critical_speed"]

@@ -1,0 +1,62 @@
+"""The per-case store of a sweep: one small NetCDF file per finished grid case, written
+atomically as the case finishes, so that a killed or interrupted sweep loses no finished case
+and ``--resume`` runs only the rest. A case's file is named by a hash of everything that
+determines its result (the resolved case and the metrics window), so a changed case is never
+mistaken for a finished one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OutputError
+
+STATUS_OK = 0
+STATUS_FAILED = 1
+
+
+def case_key(case_toml: str, window: tuple[float, float]) -> str:
+    """A stable key of a grid case: what it computes, not where it sits in the grid."""
+    text = case_toml + f"\nwindow = [{window[0]!r}, {window[1]!r}]\n"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+class CaseStore:
+    """A folder of finished cases (``case-<key>.nc``)."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the sweep's case store {str(self.folder)!r}: {exc}") from None
+
+    def path(self, key: str) -> Path:
+        return self.folder / f"case-{key}.nc"
+
+    def has(self, key: str) -> bool:
+        return self.path(key).is_file()
+
+    def save(self, key: str, metrics: dict[str, np.ndarray], status: int, message: str) -> Path:
+        import xarray as xr
+
+        from .netcdf import write_dataset
+
+        data = {name: (("wheelset",), np.asarray(v)) for name, v in metrics.items()}
+        ds = xr.Dataset(data, attrs={"status": int(status), "message": message, "key": key})
+        return write_dataset(ds, self.path(key))
+
+    def load(self, key: str) -> tuple[dict[str, np.ndarray], int, str]:
+        import xarray as xr
+
+        try:
+            ds = xr.load_dataset(self.path(key))
+        except Exception as exc:  # a damaged file: treat the case as not done
+            raise KeyError(key) from exc
+        return {name: ds[name].values for name in ds.data_vars}, int(ds.attrs["status"]), str(ds.attrs["message"])
+
+    def keys(self) -> list[str]:
+        return sorted(p.name[5:-3] for p in self.folder.glob("case-*.nc"))

@@ -1,0 +1,206 @@
+"""A corpus of bad inputs, as a careless or hurried user would type them: each gives a
+railvib error that names the field (or a warning that says what looks wrong), never a
+traceback, a silent nonsense result or a hang."""
+
+import math
+import warnings
+
+import pytest
+
+import railvib
+from railvib.cli import main
+from railvib.errors import CaseError, RailvibError, RailvibWarning
+
+# (override, field the error must name)
+WRONG_TYPES = [
+    ({"train.speed": "fast"}, "train.speed"),
+    ({"train.speed": [60]}, "train.speed"),
+    ({"train.speed": {"v": 60}}, "train.speed"),
+    ({"train.speed": True}, "train.speed"),
+    ({"train.vehicles[0].kind": ["ten-dof"]}, "train.vehicles[0].kind"),
+    ({"train.vehicles[0].kind": "eleven-dof"}, "train.vehicles[0].kind"),
+    ({"train.vehicles[0].count": 2.5}, "train.vehicles[0].count"),
+    ({"train.vehicles[0].count": "3"}, "train.vehicles[0].count"),
+    ({"train.vehicles": "ICE"}, "train.vehicles"),
+    ({"train.vehicles": []}, "train.vehicles"),
+    ({"track.rail": 5}, "track.rail"),
+    ({"track.foundation": 1.3e8}, "track.foundation"),
+    ({"track.foundation": []}, "track.foundation"),
+    ({"track.boundary": "free"}, "track.boundary"),
+    ({"track.boundary": 1}, "track.boundary"),
+    ({"contact.law": "hertzian"}, "contact.law"),
+    ({"contact.law": ["hertz"]}, "contact.law"),
+    ({"contact.one_sided": "yes"}, "contact.one_sided"),
+    ({"contact.one_sided": 1}, "contact.one_sided"),
+    ({"solver.scheme": "euler"}, "solver.scheme"),
+    ({"solver.scheme": 2}, "solver.scheme"),
+    ({"output.sections": 25.0}, "output.sections"),
+    ({"output.sections": ["a"]}, "output.sections[0]"),
+    ({"output.every": 0.5}, "output.every"),
+    ({"output.vehicles": "no"}, "output.vehicles"),
+    ({"title": 5}, "title"),
+    ({"solver.newton_max_iterations": 1.5}, "solver.newton_max_iterations"),
+    ({"train.vehicles[0].pitch": "25 m"}, "train.vehicles[0].pitch"),
+]
+
+POSITIVE_FIELDS = [
+    "track.length", "track.element_length", "track.rail.youngs_modulus", "track.rail.second_moment", "track.rail.mass_per_length",
+    "track.rail.head_radius", "train.vehicles[0].body_mass", "train.vehicles[0].body_pitch_inertia", "train.vehicles[0].bogie_mass",
+    "train.vehicles[0].bogie_pitch_inertia", "train.vehicles[0].wheelset_mass", "train.vehicles[0].half_bogie_distance",
+    "train.vehicles[0].half_wheelbase", "train.vehicles[0].secondary_stiffness", "train.vehicles[0].primary_stiffness",
+    "train.vehicles[0].wheel_radius", "train.vehicles[0].pitch", "train.gravity", "contact.youngs_modulus", "solver.time_step",
+    "solver.newton_tolerance", "solver.divergence_limit",
+]
+NONNEGATIVE_FIELDS = ["train.speed", "track.rail.retardation_time", "track.foundation[0].stiffness", "track.foundation[0].damping", "train.vehicles[0].secondary_damping", "train.vehicles[0].primary_damping"]
+OUT_OF_RANGE = (
+    [({f: -1.0}, f) for f in POSITIVE_FIELDS + NONNEGATIVE_FIELDS]
+    + [({f: 0.0}, f) for f in POSITIVE_FIELDS]
+    + [({f: math.inf}, f) for f in POSITIVE_FIELDS[:12]]
+    + [({f: math.nan}, f) for f in POSITIVE_FIELDS[12:] + NONNEGATIVE_FIELDS]
+    + [
+        ({"contact.restitution": 1.5}, "contact.restitution"),
+        ({"contact.restitution": 0.0}, "contact.restitution"),
+        ({"contact.poisson_ratio": 0.5}, "contact.poisson_ratio"),
+        ({"track.rail.poisson_ratio": -0.1}, "track.rail.poisson_ratio"),
+        ({"track.rail.count": 0}, "track.rail.count"),
+        ({"train.vehicles[0].count": 0}, "train.vehicles[0].count"),
+        ({"train.vehicles[0].count": 10**18}, "train.vehicles[0].count"),
+        ({"track.length": 1e8}, "track.element_length"),
+        ({"track.element_length": 100.0}, "track.element_length"),
+        ({"track.element_length": 0.3}, "track.element_length"),
+        ({"track.element_length": 1e-300}, "track.element_length"),
+        ({"track.foundation[0].end": 40.0}, "track.foundation[1].start"),
+        ({"track.foundation[1].end": 90.0}, "track.foundation[1].end"),
+        ({"track.foundation[0].end": -1.0}, "track.foundation[0].end"),
+        ({"output.every": 10**7}, "output.every"),
+        ({"output.sections": [250.0]}, "output.sections[0]"),
+        ({"output.sections": [-1.0]}, "output.sections[0]"),
+        ({"solver.divergence_limit": 2e280}, "solver.divergence_limit"),
+        ({"solver.time_step": 1e-12}, "solver.time_step"),
+        ({"solver.end_time": -1.0}, "solver.end_time"),
+        ({"solver.alpha": -0.1}, "solver.alpha"),
+        ({"solver.scheme": "hht-alpha", "solver.alpha": 0.2}, "solver.alpha"),
+        ({"solver.scheme": "generalized-alpha", "solver.spectral_radius": -0.1}, "solver.spectral_radius"),
+        ({"solver.scheme": "zhai", "solver.beta": 0.3}, "solver.beta"),
+        ({"contact.law": "hertz", "contact.stiffness": 1e9}, "contact.stiffness"),
+        ({"contact.law": "linear-hertz", "contact.damping": 1e5}, "contact.damping"),
+        ({"contact.law": "linear-hertz", "contact.hertz_constant": 1e11}, "contact.hertz_constant"),
+        ({"train.speed": 900.0}, "train.speed"),
+        ({"track.rail.youngs_modulus": 210.0}, "train.speed"),
+        ({"train.start_position": 150.0}, "train.start_position"),
+        ({"train.vehicles[0].pitch": 5.0}, "train.vehicles[0].pitch"),
+        ({"train.vehicles[0].half_wheelbase": 1e-308}, "train.vehicles[0]"),
+        ({"nonsense": 1}, "--set nonsense"),
+        ({"track.rail.colour": "red"}, "--set track.rail.colour"),
+    ]
+)
+
+
+@pytest.mark.parametrize("overrides, field", WRONG_TYPES + OUT_OF_RANGE, ids=lambda x: str(x) if isinstance(x, str) else None)
+def test_bad_value_names_its_field(overrides, field, reference_case):
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides(overrides)
+    assert err.value.field == field, str(err.value)
+
+
+SET_SEQUENCES = [
+    (["track.rail=5", "track.rail.count=2"], "--set track.rail.count"),
+    (["train.vehicles=3", "train.vehicles[0].count=2"], "--set train.vehicles[0].count"),
+    (["train.vehicles[7].count=2"], "--set train.vehicles[7].count"),
+    (["train.vehicles.x.count=2"], "--set train.vehicles.x.count"),
+    (["train..speed=2"], "--set train..speed"),
+    (["train.speed.max=2"], "--set train.speed.max"),
+    (["speed"], "--set"),
+]
+
+
+@pytest.mark.parametrize("options, field", SET_SEQUENCES)
+def test_set_sequences_are_refused_by_name(options, field, reference_case):
+    from railvib.case import parse_set_options
+
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides(parse_set_options(options))
+    assert err.value.field == field, str(err.value)
+
+
+API_MISUSE = [
+    lambda: railvib.simulate("case.toml"),
+    lambda: railvib.simulate(None),
+    lambda: railvib.simulate(railvib.example_case(), initial_state=[0.0]),
+    lambda: railvib.simulate(railvib.example_case(), progress="yes"),
+    lambda: railvib.load_case(None),
+    lambda: railvib.load_case(5),
+    lambda: railvib.example_case().with_overrides({1: 2}),
+    lambda: railvib.example_case().with_overrides("train.speed=80"),
+    lambda: railvib.example_case("nope"),
+    lambda: railvib.simulate(railvib.example_case(), railvib.InitialState(vehicle_velocity=[1.0, 2.0])),
+    lambda: railvib.simulate(railvib.example_case(), railvib.InitialState(vehicle_velocity="fast")),
+]
+
+
+@pytest.mark.parametrize("call", API_MISUSE)
+def test_api_misuse_gives_a_railvib_error(call):
+    with pytest.raises(RailvibError):
+        call()
+
+
+SUSPICIOUS = [
+    ({"train.speed": 216.0}, "778 km/h"),
+    ({"train.vehicles[0].body_mass": 36.0}, "tonnes"),
+    ({"train.vehicles[0].wheelset_mass": 2.4}, "tonnes"),
+    ({"track.rail.second_moment": 3038.3, "train.supercritical": True}, "cm^4"),
+    ({"track.element_length": 5.0}, "element_length"),
+    ({"train.vehicles[0].wheel_radius": 920.0}, "diameter"),
+    ({"train.start_position": 30.0}, "start on the deformable track"),
+    ({"solver.end_time": 0.05}, "never reach the deformable track"),
+    ({"solver.time_step": 1e-2}, "per time step"),
+    ({"track.foundation[0].stiffness": 130.0, "track.foundation[1].stiffness": 750.0, "train.supercritical": True}, "kN/m^2"),
+]
+
+
+@pytest.mark.parametrize("overrides, phrase", SUSPICIOUS)
+def test_suspicious_values_are_warned_about(overrides, phrase, reference_case):
+    case = reference_case.with_overrides(overrides)
+    assert any(phrase in w for w in case.warnings()), case.warnings()
+
+
+def test_simulate_emits_the_warnings_and_a_plain_case_has_none(reference_case):
+    assert reference_case.warnings() == []
+    with pytest.warns(RailvibWarning, match="778 km/h"):
+        railvib.simulate(reference_case.with_overrides({"train.speed": 216.0, "solver.end_time": 0.01}))
+
+
+def test_supercritical_speed_needs_to_be_meant(reference_case):
+    with pytest.raises(CaseError, match="critical speed"):
+        reference_case.with_overrides({"train.speed": 830.0})
+    assert reference_case.with_overrides({"train.speed": 830.0, "train.supercritical": True}).train.supercritical
+
+
+CLI_BAD = [
+    ["run", "missing.toml", "--out", "r.nc"],
+    ["run", "case.toml", "--out", "r.nc", "--set", "train.speed"],
+    ["run", "case.toml", "--out", "r.nc", "--set", "track.element_length=100.0"],
+    ["run", "case.toml", "--out", "r.nc", "--set", "track.rail=5", "--set", "track.rail.count=2"],
+    ["run", "case.toml", "--out", "case.toml"],
+    ["run", "case.toml", "--out", "nowhere/r.nc"],
+    ["run", "case.toml", "--out", "."],
+    ["sweep", "case.toml", "--vary", "train.speed=1:1000000:1", "--out", "s.nc"],
+    ["sweep", "case.toml", "--vary", "contact.law=hertz,nope", "--out", "s.nc"],
+    ["sweep", "case.toml", "--vary", "train.speed=40:60:10", "--resume", "--out", "case.toml"],
+    ["study", "other", "--out", "st"],
+    ["plot", "missing.nc", "--out", "figs"],
+    ["example", "nope", "--out", "x.toml"],
+]
+
+
+@pytest.mark.parametrize("argv", CLI_BAD)
+def test_cli_bad_input_is_an_error_line_not_a_traceback(argv, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    main(["example", "stiffness-step", "--out", "case.toml"])
+    capsys.readouterr()
+    before = (tmp_path / "case.toml").read_bytes()
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("railvib: error:") and "Traceback" not in err, err
+    assert (tmp_path / "case.toml").read_bytes() == before
+    assert not list(tmp_path.glob(".*.tmp"))

@@ -1,0 +1,145 @@
+"""Faults: interrupts during a run and during writing, file-system traps for --out, a sweep
+with a diverging case, and a sweep killed midway and resumed."""
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import railvib
+
+
+def start(args, cwd):
+    return subprocess.Popen([sys.executable, "-m", "railvib", *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def railvib_cli(args, cwd, timeout=300):
+    return subprocess.run([sys.executable, "-m", "railvib", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture()
+def folder(tmp_path):
+    assert railvib_cli(["example", "stiffness-step", "--out", "case.toml"], tmp_path).returncode == 0
+    return tmp_path
+
+
+LONG_RUN = ["--set", "track.length=400", "--set", "track.foundation[1].end=400", "--set", "solver.time_step=2e-5", "--set", "output.every=50"]
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_a_run_stops_it_promptly_and_keeps_the_old_result(sig, code, folder):
+    (folder / "out.nc").write_bytes(b"the old result")
+    proc = start(["run", "case.toml", "--out", "out.nc", *LONG_RUN], folder)
+    time.sleep(3.0)  # start-up, then well into the time loop (about 7 s in all)
+    t0 = time.perf_counter()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert time.perf_counter() - t0 < 3.0, "the core must poll its cancel flag"
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and ("interrupted" in err or "terminated" in err)
+    assert (folder / "out.nc").read_bytes() == b"the old result"
+    assert not list(folder.glob(".*.tmp"))
+
+
+def test_a_signal_while_writing_leaves_the_old_file_and_no_temporary(folder):
+    (folder / "out.nc").write_bytes(b"the old result")
+    big = ["--set", "track.length=400", "--set", "track.foundation[1].end=400", "--set", "solver.end_time=0.6", "--set", "output.field_every=1"]
+    proc = start(["run", "case.toml", "--out", "out.nc", *big], folder)
+    deadline = time.time() + 120
+    while not list(folder.glob(".out.nc.*.tmp")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the run ended before it started writing"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert (folder / "out.nc").read_bytes() == b"the old result"
+    assert not list(folder.glob(".*.tmp"))
+
+
+def test_stale_temporaries_of_a_killed_writer_are_removed(folder):
+    stale = folder / ".out.nc.999999999.abcd.tmp"  # no such process
+    stale.write_bytes(b"x" * 1000)
+    mine = folder / f".out.nc.{os.getpid()}.abcd.tmp"  # a live writer's: kept
+    mine.write_bytes(b"y")
+    proc = railvib_cli(["run", "case.toml", "--out", "out.nc", "--set", "solver.end_time=0.05"], folder)
+    assert proc.returncode == 0, proc.stderr
+    assert not stale.exists() and mine.exists()
+
+
+def test_out_to_a_device_the_case_file_or_a_symlink(folder):
+    fifo = folder / "pipe"
+    os.mkfifo(fifo)
+    proc = railvib_cli(["run", "case.toml", "--out", "pipe", "--set", "solver.end_time=0.01"], folder)
+    assert proc.returncode == 2 and "not a regular file" in proc.stderr
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    proc = railvib_cli(["run", "case.toml", "--out", "/dev/full", "--set", "solver.end_time=0.01"], folder)
+    assert proc.returncode == 2 and "not a regular file" in proc.stderr
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    before = (folder / "case.toml").read_bytes()
+    proc = railvib_cli(["run", "case.toml", "--out", "case.toml"], folder)
+    assert proc.returncode == 2 and "input file" in proc.stderr
+    os.symlink("case.toml", folder / "link.toml")
+    proc = railvib_cli(["run", "case.toml", "--out", "link.toml"], folder)
+    assert proc.returncode == 2 and "input file" in proc.stderr
+    assert (folder / "case.toml").read_bytes() == before
+    # a symlink to another file: railvib writes its target and says so; the link stays a link
+    (folder / "results").mkdir()
+    os.symlink("results/real.nc", folder / "latest.nc")
+    proc = railvib_cli(["run", "case.toml", "--out", "latest.nc", "--set", "solver.end_time=0.01"], folder)
+    assert proc.returncode == 0 and "symbolic link" in proc.stderr, proc.stderr
+    assert (folder / "latest.nc").is_symlink() and xr.load_dataset(folder / "results" / "real.nc")["contact_force"].size > 0
+
+
+def test_results_respect_the_umask(folder):
+    old = os.umask(0o027)
+    try:
+        proc = railvib_cli(["run", "case.toml", "--out", "out.nc", "--set", "solver.end_time=0.01"], folder)
+    finally:
+        os.umask(old)
+    assert proc.returncode == 0, proc.stderr
+    assert stat.S_IMODE(os.stat(folder / "out.nc").st_mode) == 0o640
+
+
+def test_a_broken_pipe_is_not_a_traceback(folder):
+    proc = subprocess.run(f"{sys.executable} -m railvib run case.toml --out out.nc --set solver.end_time=0.05 | head -c 10", shell=True, cwd=folder, capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in proc.stderr and (folder / "out.nc").exists()
+
+
+SWEEP = ["sweep", "case.toml", "--vary", "train.speed=40:75:5", "--workers", "1", "--set", "solver.end_time=0.6"]
+
+
+def test_a_diverging_case_is_recorded_and_the_sweep_goes_on(folder):
+    proc = railvib_cli(["sweep", "case.toml", "--vary", "solver.time_step=2e-5,2e-3", "--set", "solver.scheme=linear-acceleration", "--set", "solver.end_time=1.2", "--out", "s.nc"], folder)
+    assert proc.returncode == 3, proc.stderr
+    assert "failed: solver.time_step = 0.002" in proc.stderr and "diverged" in proc.stderr
+    ds = xr.load_dataset(folder / "s.nc")
+    assert ds["status"].values.tolist() == [0, 1]
+    assert np.isfinite(ds["peak_max_percent"].sel({"solver.time_step": 2e-5, "wheelset": 1}))
+    assert np.isnan(ds["peak_max_percent"].sel({"solver.time_step": 2e-3})).all()
+
+
+def test_a_killed_sweep_resumes_with_every_case_once_and_equals_an_uninterrupted_one(folder):
+    whole = railvib_cli([*SWEEP, "--out", "whole.nc"], folder)
+    assert whole.returncode == 0, whole.stderr
+    proc = start([*SWEEP, "--out", "s.nc"], folder)
+    store = folder / "s.cases"
+    deadline = time.time() + 120
+    while len(list(store.glob("case-*.nc"))) < 3 and time.time() < deadline:
+        time.sleep(0.01)
+    proc.kill()  # SIGKILL: no cleanup at all
+    proc.communicate()
+    finished = len(list(store.glob("case-*.nc")))
+    assert 3 <= finished < 8, finished
+    resumed = railvib_cli([*SWEEP, "--out", "s.nc", "--resume"], folder)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{finished} finished cases" in resumed.stderr
+    assert len(list(store.glob("case-*.nc"))) == 8
+    a, b = xr.load_dataset(folder / "whole.nc"), xr.load_dataset(folder / "s.nc")
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
