@@ -204,3 +204,28 @@ def test_cli_bad_input_is_an_error_line_not_a_traceback(argv, tmp_path, monkeypa
     assert rc == 2 and err.startswith("railvib: error:") and "Traceback" not in err, err
     assert (tmp_path / "case.toml").read_bytes() == before
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_element_passing_near_the_wheel_track_resonance_is_warned_about(reference_case):
+    """At 40 m/s the element-passing frequency of 0.5 m elements (80 Hz) meets the wheel-track
+    resonance of the stiff side: the contact force ripples about 6 %, and railvib says so and
+    suggests an element length; with the suggested length the ripple is under 1 % and the
+    warning is gone."""
+    import numpy as np
+
+    case = reference_case.with_overrides({"train.speed": 40.0, "output.sections": [], "output.field_every": 0})
+    (warning,) = [w for w in case.warnings() if "element-passing" in w]
+    suggested = float(warning.split("at most ")[1].split(" m")[0])
+    fine_l = 100.0 / np.ceil(100.0 / suggested)  # the nearest length that divides the track
+    fine = case.with_overrides({"track.element_length": fine_l})
+    assert not any("element-passing" in w for w in fine.warnings())
+
+    def ripple(c):
+        r = railvib.simulate(c)
+        x, f = r.wheelset_position[:, 0], r.contact_force_percent[:, 0]
+        sel = (x > 60) & (x < 95)
+        n = int(round(c.track.element_length / (c.train.speed * c.solver.time_step)))
+        mean = np.convolve(f[sel], np.ones(n) / n, mode="same")
+        return np.abs(f[sel] - mean)[n:-n].max()
+
+    assert ripple(case) > 3.0 and ripple(fine) < 1.0

@@ -72,10 +72,58 @@ class Case:
         never = np.flatnonzero(x_end < 0.0)
         if len(never):
             out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
+        out.extend(self._element_passing_warnings(layout))
         size = self.estimated_output_bytes()
         if size > 2e9:
             out.append(f"the result will be about {size / 1e9:.1f} GB; raise output.every, turn output.vehicles off or set output.field_every = 0 to make it smaller")
         return out
+
+    def wheel_track_resonance(self, segment: int = 0) -> float | None:
+        """Estimated wheel-track resonance [Hz] on a foundation segment: the heaviest wheelset
+        on the contact spring in series with the track's static point stiffness
+        ``2 k / beta`` (``beta = (k / 4 EJ)^(1/4)``), with the track mass ``m / beta`` taking
+        part; ``None`` without a wheelset mass or foundation stiffness."""
+        from .contact import linearized_hertz_stiffness
+
+        layout = self.train.layout()
+        masses = np.where(layout.dofs >= 0, layout.wheelset_masses, 0.0)
+        if not masses.size or masses.max() <= 0:
+            return None
+        j = int(np.argmax(masses))
+        seg = self.track.foundation[segment]
+        if seg.stiffness <= 0:
+            return None
+        ej, m = self.track.bending_stiffness, self.track.mass_per_length
+        beta = (seg.stiffness / (4 * ej)) ** 0.25
+        k_track = 2 * seg.stiffness / beta
+        c = self.contact
+        try:
+            k_contact = 2 * (c.stiffness or linearized_hertz_stiffness(layout.static_loads[j] / 2, c.youngs_modulus, c.poisson_ratio, layout.wheel_radii[j], self.track.rail.head_radius))
+        except (ValueError, OverflowError, ZeroDivisionError):
+            return None
+        k = k_track * k_contact / (k_track + k_contact)
+        return float(np.sqrt(k / (masses[j] + m / beta)) / (2 * np.pi))
+
+    def _element_passing_warnings(self, layout) -> list[str]:
+        """The element-passing frequency v / l near the wheel-track resonance makes the
+        discretized beam's stiffness variation under a node ripple the contact force by
+        several per cent (an artefact a sweep reports as a peak)."""
+        v, l = self.train.speed, self.track.element_length
+        if v <= 0:
+            return []
+        f_pass = v / l
+        for i in range(len(self.track.foundation)):
+            f_wt = self.wheel_track_resonance(i)
+            if f_wt is None or not 0.85 < f_pass / f_wt < 1.25:
+                continue
+            seg = self.track.foundation[i]
+            l_ok = v / (2.2 * f_wt)
+            return [
+                f"the element-passing frequency v / l = {f_pass:.0f} Hz lies near the wheel-track resonance (about {f_wt:.0f} Hz on "
+                f"[{seg.start:g}, {seg.end:g}] m): the contact force may carry an element-passing ripple of a few per cent "
+                f"that looks like a dynamic peak; elements of at most {l_ok:.3g} m (track.element_length) bring it to about 1 %"
+            ]
+        return []
 
     def estimated_output_bytes(self) -> float:
         """About how large the result file of this case will be [bytes] (uncompressed NetCDF)."""

@@ -182,6 +182,30 @@ def _run_core(kwargs: dict, n_steps: int, progress):
             _ACTIVE.discard(counter)
 
 
+def _available_memory() -> float | None:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return 1024.0 * float(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _check_memory(case: Case) -> None:
+    """Refuse a run whose recorded outputs would not fit in memory (the core would abort)."""
+    need = case.estimated_output_bytes()
+    have = _available_memory()
+    if have is not None and need > 0.8 * have:
+        raise CaseError(
+            "output.every",
+            case.output.every,
+            f"records about {need / 1e9:.1f} GB of outputs, more than the {have / 1e9:.1f} GB of memory available; "
+            "raise output.every, set output.field_every = 0 or output.vehicles = false",
+        )
+
+
 def simulate(case: Case, initial_state: InitialState | None = None, progress=None) -> Result:
     """Run one case and return its :class:`~railvib.result.Result`.
 
@@ -198,6 +222,7 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
     if progress is not None and not callable(progress):
         raise CaseError("simulate(progress)", progress, "must be a function progress(steps_done, total_steps) or None")
     case.validate()
+    _check_memory(case)
     for message in case.warnings():
         warnings.warn(message, RailvibWarning, stacklevel=2)
     layout = case.train.layout()
