@@ -242,5 +242,9 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
         raise CaseError(field if message else "case", ABSENT, message or field) from None
     except _core.CoreFailure as exc:
         raise SimulationError(str(exc)) from None
+    except BaseException as exc:
+        if type(exc).__name__ == "PanicException":  # a bug in the core: say so, without a Rust backtrace
+            raise SimulationError(f"internal error in railvib's core ({exc}); please report it with the case file") from None
+        raise
     solver_seconds = _time.perf_counter() - t0
     return Result.from_core(case, layout, raw, k_contact, d_contact, n_steps=n_steps, solver_seconds=solver_seconds)
