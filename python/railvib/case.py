@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -94,15 +95,19 @@ class Case:
         if seg.stiffness <= 0:
             return None
         ej, m = self.track.bending_stiffness, self.track.mass_per_length
-        beta = (seg.stiffness / (4 * ej)) ** 0.25
+        with np.errstate(all="ignore"):
+            beta = float(np.float64(seg.stiffness) / (4 * np.float64(ej))) ** 0.25
+        if not (0 < beta < math.inf):
+            return None
         k_track = 2 * seg.stiffness / beta
         c = self.contact
         try:
             k_contact = 2 * (c.stiffness or linearized_hertz_stiffness(layout.static_loads[j] / 2, c.youngs_modulus, c.poisson_ratio, layout.wheel_radii[j], self.track.rail.head_radius))
         except (ValueError, OverflowError, ZeroDivisionError):
             return None
-        k = k_track * k_contact / (k_track + k_contact)
-        return float(np.sqrt(k / (masses[j] + m / beta)) / (2 * np.pi))
+        with np.errstate(all="ignore"):
+            f = float(np.sqrt(np.float64(k_track) * k_contact / (k_track + k_contact) / (masses[j] + m / beta)) / (2 * np.pi))
+        return f if 0 < f < math.inf else None
 
     def _element_passing_warnings(self, layout) -> list[str]:
         """The element-passing frequency v / l near the wheel-track resonance makes the

@@ -116,6 +116,10 @@ def _umask() -> int:
 
 _UMASK_LOCK = threading.Lock()
 
+#: the netCDF/HDF5 libraries are not thread-safe: every read and write of a NetCDF file in
+#: railvib holds this lock (sweeps read and write their per-case files from worker threads)
+NETCDF_LOCK = threading.RLock()
+
 #: temporary files being written by this process (removed on an interrupt)
 _PENDING: set[str] = set()
 
@@ -225,7 +229,12 @@ def write_atomically(path: str | Path, write, *, not_same_as: list[str | Path] =
 
 def write_dataset(ds, path: str | Path, *, not_same_as: list[str | Path] = ()) -> Path:
     """Write a Dataset to NetCDF atomically (see :func:`write_atomically`)."""
-    return write_atomically(path, ds.to_netcdf, not_same_as=not_same_as)
+
+    def write(tmp):
+        with NETCDF_LOCK:
+            ds.to_netcdf(tmp)
+
+    return write_atomically(path, write, not_same_as=not_same_as)
 
 
 def write_result(result, path: str | Path, *, not_same_as: list[str | Path] = ()) -> Path:
@@ -239,6 +248,7 @@ def open_result(path: str | Path):
     if not p.is_file():
         raise OutputError(f"result file {str(p)!r} does not exist")
     try:
-        return xr.load_dataset(p)
+        with NETCDF_LOCK:
+            return xr.load_dataset(p)
     except Exception as exc:
         raise OutputError(f"{str(p)!r} is not a readable railvib NetCDF result ({exc.__class__.__name__})") from None

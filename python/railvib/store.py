@@ -52,8 +52,11 @@ class CaseStore:
     def load(self, key: str) -> tuple[dict[str, np.ndarray], int, str]:
         import xarray as xr
 
+        from .netcdf import NETCDF_LOCK
+
         try:
-            ds = xr.load_dataset(self.path(key))
+            with NETCDF_LOCK:
+                ds = xr.load_dataset(self.path(key))
         except Exception as exc:  # a damaged file: treat the case as not done
             raise KeyError(key) from exc
         return {name: ds[name].values for name in ds.data_vars}, int(ds.attrs["status"]), str(ds.attrs["message"])

@@ -32,14 +32,19 @@ impl Diagonals {
     }
 }
 
+/// Rows `lo..hi` in which diagonal `k` of a band of half-width `p` lies inside an `n x n`
+/// matrix (row `i` meets column `i + k - p`).
+#[inline(always)]
+fn diagonal_rows(n: usize, p: usize, k: usize) -> (usize, usize) {
+    (p.saturating_sub(k), if k > p { n - (k - p) } else { n })
+}
+
 #[inline(always)]
 fn dia_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64], fma: impl Fn(f64, f64, f64) -> f64) {
     let (n, p) = (a.n, a.p);
     y[..n].iter_mut().for_each(|v| *v = 0.0);
     for k in 0..2 * p + 1 {
-        // rows i with 0 <= i + k - p < n
-        let lo = p.saturating_sub(k);
-        let hi = if k > p { n - (k - p) } else { n };
+        let (lo, hi) = diagonal_rows(n, p, k);
         if lo >= hi {
             continue;
         }
@@ -80,8 +85,7 @@ simd_kernel! {
         assert!(x.len() >= a.n && y.len() >= a.n);
         let (n, p) = (a.n, a.p);
         for k in 0..2 * p + 1 {
-            let lo = p.saturating_sub(k);
-            let hi = if k > p { n - (k - p) } else { n };
+            let (lo, hi) = diagonal_rows(n, p, k);
             if lo >= hi {
                 continue;
             }
