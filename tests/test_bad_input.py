@@ -229,3 +229,18 @@ def test_element_passing_near_the_wheel_track_resonance_is_warned_about(referenc
         return np.abs(f[sel] - mean)[n:-n].max()
 
     assert ripple(case) > 3.0 and ripple(fine) < 1.0
+
+
+@pytest.mark.parametrize("length, boundary", [(1.0, "clamped"), (1.0, "pinned"), (1.5, "clamped")])
+def test_tracks_of_a_few_elements_run(length, boundary, reference_case):
+    """Tracks with fewer DOFs than the band is wide (2 elements clamped: 2 track DOFs) run
+    through the core's banded kernels without a fault (the fuzzer found one)."""
+    import numpy as np
+
+    case = reference_case.with_overrides(
+        {"track.length": length, "track.boundary": boundary, "track.foundation": [{"start": 0.0, "end": length, "stiffness": 1.3e8, "damping": 1e5}], "solver.end_time": 0.05, "output.sections": [], "train.start_position": -1.0}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        res = railvib.simulate(case)
+    assert np.isfinite(res.contact_force).all() and np.isfinite(res.bending_moment_max).all()

@@ -103,11 +103,11 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _check_space(case, target: Path) -> None:
+def _check_space(case, target: Path, runs: int = 1) -> None:
     """Refuse a run whose result would not fit on the disk; say how large it will be."""
     import shutil
 
-    size = case.estimated_output_bytes()
+    size = runs * case.estimated_output_bytes()
     try:
         free = shutil.disk_usage(target.parent if str(target.parent) else ".").free
     except OSError:
@@ -156,6 +156,7 @@ def cmd_study(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create output folder {str(out)!r}: {exc}") from None
+    _check_space(case, out / "x.nc", runs=len(STUDY_LAWS))
     x_step = stiffness_step_position(case)
     section = section_behind(case, x_step)
     if section is None:

@@ -36,7 +36,7 @@ impl Diagonals {
 /// matrix (row `i` meets column `i + k - p`).
 #[inline(always)]
 fn diagonal_rows(n: usize, p: usize, k: usize) -> (usize, usize) {
-    (p.saturating_sub(k), if k > p { n - (k - p) } else { n })
+    (p.saturating_sub(k).min(n), if k > p { n.saturating_sub(k - p) } else { n })
 }
 
 #[inline(always)]
@@ -227,6 +227,22 @@ mod tests {
         for (x, y) in o.iter().zip([h.acc, h.vel, h.mass, h.damping, h.stiffness]) {
             assert!((x[0] - y).abs() <= 1e-12 * y.abs().max(1.0));
         }
+    }
+
+    #[test]
+    fn products_of_matrices_smaller_than_their_band() {
+        // two DOFs (a two-element pinned or clamped beam) with half-bandwidth 3
+        let mut a = SymBand::zeros(2, 3);
+        a.data[3] = 2.0;
+        a.data[6] = 1.0;
+        a.data[7] = 3.0;
+        let d = Diagonals::from_sym(&a);
+        let (x, z) = ([1.0, 2.0], [0.0, 0.0]);
+        let mut y = [0.0; 2];
+        matvec2_dia(&d, &x, &d, &z, &mut y);
+        assert_eq!(y, [4.0, 7.0]);
+        matvec_add_dia(&d, &x, &mut y);
+        assert_eq!(y, [8.0, 14.0]);
     }
 
     #[test]
