@@ -119,6 +119,8 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
     origin = typing.get_origin(tp)
     if origin is tuple:
         args = typing.get_args(tp)
+        if isinstance(value, dict) and _union_args(args[0]) is not None:
+            value = [value]  # one kind-tagged table where an array of them is allowed
         if not isinstance(value, (list, tuple)):
             raise CaseError(path, value, "must be an array")
         return tuple(_convert(args[0], v, f"{path}[{i}]") for i, v in enumerate(value))
@@ -265,6 +267,9 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
         last = i == len(parts) - 1
         walked.append(part)
         here = ".".join(walked)
+        if isinstance(node, list) and not part.isdigit() and len(node) == 1 and isinstance(node[0], dict):
+            node = node[0]  # track.irregularity.seed for the only irregularity: index 0 implied
+            tp = _item_type(tp, node)
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
                 prefix = ".".join(walked[:-1])

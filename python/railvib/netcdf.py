@@ -55,6 +55,8 @@ def result_to_dataset(result):
         "track_velocity": (ts, result.track_velocity, "m/s", "track velocity at fixed sections"),
         "track_acceleration": (ts, result.track_acceleration, "m/s^2", "track acceleration at fixed sections"),
         "bending_moment": (ts, result.bending_moment, "N m", "track (all rails) bending moment at fixed sections, sagging positive: at nodes from element equilibrium, elsewhere -EJ w''"),
+        "irregularity_under_wheel": (tw, result.irregularity_under_wheel, "m", "rail profile plus wheel defect under the wheelset, positive downward (material missing)"),
+        "rail_irregularity": (("node",), result.rail_irregularity, "m", "rail surface profile at every node, positive downward (a dip)"),
         "track_displacement_field": (("field_time", "node"), result.track_displacement_field, "m", "track displacement at every node"),
         "bending_moment_field": (("field_time", "node"), result.bending_moment_field, "N m", "track bending moment at every node, from element equilibrium, sagging positive"),
     }

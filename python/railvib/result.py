@@ -73,6 +73,8 @@ class Result:
     min_contact_force_time: np.ndarray
     events: ContactLossEvents
     wheelset_position: np.ndarray = None  # s_j(t) [m], shape (time, wheelset), from the core
+    irregularity_under_wheel: np.ndarray = None  # rail profile + wheel defect seen by each wheelset [m]
+    rail_irregularity: np.ndarray = None  # rail profile at every node [m]
     min_contact_force_position: np.ndarray = None  # where each wheelset's minimum occurred [m]
     # per-node envelopes over every time step (empty when output.envelopes is false)
     track_displacement_max: np.ndarray = None
@@ -141,6 +143,8 @@ class Result:
             min_contact_force=raw["min_contact_force"],
             min_contact_force_time=raw["min_contact_force_time"],
             wheelset_position=raw["wheel_position"],
+            irregularity_under_wheel=raw["irregularity_under_wheel"],
+            rail_irregularity=raw["rail_irregularity"],
             min_contact_force_position=raw["min_contact_force_position"],
             events=ContactLossEvents(
                 wheelset=raw["event_wheel"] + 1,

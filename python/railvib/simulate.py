@@ -12,6 +12,7 @@ import numpy as np
 
 from . import _core
 from .beam import assemble_track, core_track
+from .irregularity import core_excitation
 from .case import Case
 from .contact import get_law
 from .errors import ABSENT, CaseError, ConvergenceError, DivergenceError, RailvibWarning, SimulationError
@@ -129,6 +130,7 @@ def core_problem(case: Case, initial_state: InitialState | None = None) -> dict:
         },
         motion={"speed": case.train.speed, "start_position": case.train.start_position},
         n_steps=case.n_steps,
+        excitation=core_excitation(case),
         initial={
             "track_displacement": _vector("track_displacement", init.track_displacement, n_t).tolist(),
             "track_velocity": _vector("track_velocity", init.track_velocity, n_t).tolist(),

@@ -54,7 +54,8 @@ def parse_vary(text: str) -> Axis:
         if stop < start:
             raise CaseError(f"--vary {key}", spec, "is an empty range (STOP < START)")
         n = int(math.floor((stop - start) / step + 1e-9)) + 1
-        values = tuple(float(start + i * step) for i in range(n))
+        whole = all(float(v).is_integer() for v in (start, stop, step))
+        values = tuple(int(start + i * step) if whole and key.endswith("seed") else float(start + i * step) for i in range(n))
     else:
         values = tuple(parse_set_value(v.strip()) for v in spec.split(",") if v.strip())
         if not values:

@@ -16,6 +16,7 @@ import numpy as np
 
 from .config import interval, nonnegative, one_of, param, positive, positive_int
 from .errors import CaseError
+from .irregularity import Defect, Irregularity, MeasuredProfile
 
 
 #: the most beam elements a track may have (the core's limit too)
@@ -57,6 +58,9 @@ class Track:
     rail: Rail = param(doc="rail properties")
     foundation: tuple[FoundationSegment, ...] = param(doc="foundation segments covering [0, length] in order")
     boundary: str = param("clamped", doc="beam end conditions: clamped (w = w' = 0) or pinned (w = 0)", check=one_of("clamped", "pinned"))
+    irregularity: tuple[Irregularity, ...] = param((), doc="vertical rail irregularity: one kind-tagged table or an array of them, summed (railvib.irregularity)")
+    defects: tuple[Defect, ...] = param((), doc="local rail defects: dipped joints, joint steps, squats (railvib.irregularity)")
+    irregularity_taper: float = param(2.0, unit="m", doc="the irregularity starts at the leading wheelset's position at t = 0 and grows over this length", check=positive)
 
     @property
     def bending_stiffness(self) -> float:
@@ -100,6 +104,11 @@ class Track:
             )
         if not self.foundation:
             raise CaseError(f"{path}.foundation", [], "must have at least one segment")
+        for i, k in enumerate(self.irregularity):
+            if hasattr(k, "validate"):
+                k.validate(f"{path}.irregularity[{i}]")
+            if isinstance(k, MeasuredProfile):
+                k._data(f"{path}.irregularity[{i}]")
         tol = 1e-9 * self.length
         expected = 0.0
         for i, seg in enumerate(self.foundation):

@@ -9,6 +9,7 @@ import numpy as np
 
 from .config import finite, nonnegative, param, positive
 from .errors import ABSENT, CaseError
+from .irregularity import WheelDefect
 from .vehicle import Vehicle
 
 
@@ -26,6 +27,7 @@ class Train:
     speed: float = param(unit="m/s", doc="constant train speed v (toward +x)", check=nonnegative, plausible=(0.0, 140.0), slip="km/h typed as m/s? it is {kmh:.0f} km/h")
     vehicles: tuple[Vehicle, ...] = param(doc="vehicles from the front of the train")
     start_position: float = param(0.0, unit="m", doc="position of the leading wheelset at t = 0", check=finite)
+    wheel_defects: tuple[WheelDefect, ...] = param((), doc="wheel flats and out-of-roundness on wheelsets of the train (railvib.irregularity)")
     supercritical: bool = param(False, doc="allow a speed at or above the track's critical speed (a deliberate study of the critical regime)")
     gravity: float = param(9.81, unit="m/s^2", doc="acceleration of gravity g", check=positive, plausible=(9.7, 9.9))
 
@@ -63,6 +65,17 @@ class Train:
                 raise CaseError(p, None, "is required when another vehicle follows (distance between first wheelsets of consecutive vehicles, m)")
             if v.pitch is not None and followed and not v.pitch > v.extent:
                 raise CaseError(p, v.pitch, f"must exceed the vehicle's wheelset extent {v.extent:g} m so that vehicles do not overlap")
+        if self.wheel_defects:
+            self._check_wheel_defects(path)
+
+    def _check_wheel_defects(self, path: str) -> None:
+        layout = self.layout()
+        for i, d in enumerate(self.wheel_defects):
+            p = f"{path}.wheel_defects[{i}].wheelset"
+            if d.wheelset > layout.n_wheelsets:
+                raise CaseError(p, d.wheelset, f"the train has {layout.n_wheelsets} wheelsets")
+            if layout.dofs[d.wheelset - 1] < 0 or not np.isfinite(layout.wheel_radii[d.wheelset - 1]):
+                raise CaseError(p, d.wheelset, "is a prescribed moving load: it has no wheel to carry a defect")
 
     def layout(self) -> "TrainLayout":
         """Wheelset offsets, DOF indices and static loads of the whole train."""

@@ -55,6 +55,7 @@ pub mod columns;
 pub mod contact;
 pub mod contact_solve;
 pub mod driver;
+pub mod excitation;
 pub mod implicit;
 pub mod integrator;
 pub mod problem;
@@ -69,6 +70,7 @@ pub mod zhai;
 
 pub use contact::ContactLaw;
 pub use driver::{simulate, Hooks};
+pub use excitation::{PeriodicProfile, SampledProfile};
 pub use integrator::{AlphaSet, Integrator, Zhai};
 pub use problem::{Excitation, OutputPlan, Problem, SolverSettings, TrainMotion, Wheel};
 pub use recorder::{LossEvent, NamedArray, Output, RunStats};

@@ -2,6 +2,7 @@
 //! motion, the excitation slot and the output plan, built once and read by every part.
 
 use crate::contact::ContactLaw;
+pub use crate::excitation::Excitation;
 use crate::track::{RailPoint, TrackModel};
 use crate::vehicles::Vehicles;
 use crate::CoreError;
@@ -25,27 +26,6 @@ pub struct TrainMotion {
     pub speed: f64,
     /// Position of the leading wheelset at t = 0 [m].
     pub lead_start: f64,
-}
-
-/// The rail surface profile seen by the wheels (slot for irregularities and defects).
-///
-/// Sign: `r` is positive downward (a dip of the rail surface), so the contact compression is
-/// `g = V - W - r` and its rate `gdot = dV/dt - dW/dt - v dr/dx`.
-#[derive(Clone, Debug, Default)]
-pub enum Excitation {
-    /// A perfectly smooth rail and round wheels.
-    #[default]
-    Smooth,
-}
-
-impl Excitation {
-    /// `(r, dr/dx)` under wheel `wheel` at position `x` at time `t`.
-    #[inline]
-    pub fn profile(&self, _wheel: usize, _x: f64, _t: f64) -> (f64, f64) {
-        match self {
-            Excitation::Smooth => (0.0, 0.0),
-        }
-    }
 }
 
 /// What a run records.
@@ -107,9 +87,16 @@ impl Problem {
         solver: SolverSettings,
         n_steps: usize,
     ) -> Result<Self, CoreError> {
-        let p = Problem { track, vehicles, wheels, motion, excitation: Excitation::Smooth, output, solver, n_steps };
+        let p = Problem { track, vehicles, wheels, motion, excitation: Excitation::smooth(), output, solver, n_steps };
         p.validate()?;
         Ok(p)
+    }
+
+    /// The same problem with an excitation (rail profile, wheel defects).
+    pub fn with_excitation(mut self, excitation: Excitation) -> Result<Self, CoreError> {
+        excitation.validate(self.wheels.len())?;
+        self.excitation = excitation;
+        Ok(self)
     }
 
     fn validate(&self) -> Result<(), CoreError> {

@@ -139,11 +139,12 @@ const SEC_V: usize = 12;
 const SEC_A: usize = 13;
 const SEC_M: usize = 14;
 const WHEEL_X: usize = 15;
-const FIELD_T: usize = 16;
-const FIELD_U: usize = 17;
-const FIELD_V: usize = 18;
-const FIELD_M: usize = 19;
-const FIELD_W: usize = 20;
+const WHEEL_R: usize = 16;
+const FIELD_T: usize = 17;
+const FIELD_U: usize = 18;
+const FIELD_V: usize = 19;
+const FIELD_M: usize = 20;
+const FIELD_W: usize = 21;
 
 impl<'a> Recorder<'a> {
     pub fn new(problem: &'a Problem) -> Self {
@@ -173,6 +174,7 @@ impl<'a> Recorder<'a> {
             ("section_acceleration", n_s),
             ("section_moment", n_s),
             ("wheel_position", n_w),
+            ("irregularity_under_wheel", n_w),
         ];
         let per_field = [("field_time", 1), ("field_displacement", n_t), ("field_velocity", n_t), ("field_moment", n_nodes), ("field_node_displacement", n_nodes)];
         let mut h: Vec<(&'static str, usize, Vec<f64>)> = per_record.iter().map(|&(n, w)| (n, w, vec![0.0; n_rec * w])).collect();
@@ -278,6 +280,7 @@ impl<'a> Recorder<'a> {
             let k = r * n_w + j;
             self.h[CONTACT].2[k] = w.static_load + s.contact_force[j];
             self.h[WHEEL_X].2[k] = pt.x;
+            self.h[WHEEL_R].2[k] = p.excitation.profile(j, pt.x, s.time).0;
             self.h[RAIL_U].2[k] = ww;
             self.h[RAIL_V].2[k] = rail_v;
             self.h[RAIL_A].2[k] = rail_a;
@@ -335,6 +338,8 @@ impl<'a> Recorder<'a> {
         arrays.push(NamedArray { name: "min_contact_force", shape: vec![n_w], data: self.min_force });
         arrays.push(NamedArray { name: "min_contact_force_time", shape: vec![n_w], data: self.min_force_time });
         arrays.push(NamedArray { name: "min_contact_force_position", shape: vec![n_w], data: self.min_force_position });
+        let rail: Vec<f64> = p.track.node_positions().iter().map(|&x| p.excitation.rail.as_ref().map_or(0.0, |r| r.eval(x).0)).collect();
+        arrays.push(NamedArray { name: "rail_irregularity", shape: vec![rail.len()], data: rail });
         let nn = self.n_nodes;
         for (prefix, env) in [("displacement", self.displacement), ("moment", self.moment)] {
             if let Some(e) = env {

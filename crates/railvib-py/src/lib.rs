@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use railvib_core::track::TrackModel;
 use railvib_core::{
-    AlphaSet, Boundary, ContactLaw, CoreError, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, Problem, SolverSettings, TrainMotion, Vehicles, Wheel,
-    WinklerBeam, WinklerSpec, Zhai,
+    AlphaSet, Boundary, ContactLaw, CoreError, Excitation, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, PeriodicProfile, Problem, SampledProfile,
+    SolverSettings, TrainMotion, Vehicles, Wheel, WinklerBeam, WinklerSpec, Zhai,
 };
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -137,9 +137,34 @@ fn integrator_of(d: &Bound<'_, PyDict>, dt: f64) -> PyResult<Integrator> {
     })
 }
 
+/// The excitation: `rail` = `{x0, dx, values}` or None; `wheels` = one entry per wheel,
+/// `{period, start, values}` or None.
+fn excitation_of(d: &Bound<'_, PyDict>) -> PyResult<Excitation> {
+    let mut e = Excitation::smooth();
+    if let Some(r) = d.get_item("rail")? {
+        if !r.is_none() {
+            let r = r.cast_into::<PyDict>().map_err(|_| InputError::new_err("excitation.rail: must be a dict"))?;
+            e.rail = Some(SampledProfile { x0: field(&r, "excitation.rail", "x0")?, dx: field(&r, "excitation.rail", "dx")?, values: vector(&r, "excitation.rail", "values")? });
+        }
+    }
+    if let Some(ws) = d.get_item("wheels")? {
+        for (j, w) in ws.try_iter()?.enumerate() {
+            let w = w?;
+            if w.is_none() {
+                e.wheels.push(None);
+                continue;
+            }
+            let w = w.cast_into::<PyDict>().map_err(|_| InputError::new_err(format!("excitation.wheels[{j}]: must be a dict or None")))?;
+            let part = format!("excitation.wheels[{j}]");
+            e.wheels.push(Some(PeriodicProfile { period: field(&w, &part, "period")?, start: field(&w, &part, "start")?, values: vector(&w, &part, "values")? }));
+        }
+    }
+    Ok(e)
+}
+
 /// Run one coupled simulation. See `railvib.simulate` for the meaning of every entry.
 #[pyfunction]
-#[pyo3(signature = (*, track, vehicles, wheels, integrator, output, solver, motion, n_steps, initial, progress=None))]
+#[pyo3(signature = (*, track, vehicles, wheels, integrator, output, solver, motion, n_steps, initial, excitation=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -152,6 +177,7 @@ fn simulate<'py>(
     motion: Bound<'py, PyDict>,
     n_steps: usize,
     initial: Bound<'py, PyDict>,
+    excitation: Option<Bound<'py, PyDict>>,
     progress: Option<PyRef<'py, Progress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let beam = WinklerBeam::assemble(winkler_spec(&track)?).map_err(to_py)?;
@@ -186,7 +212,10 @@ fn simulate<'py>(
     let dt: f64 = field(&solver, "solver", "time_step")?;
     let scheme = integrator_of(&integrator, dt)?;
     let train = TrainMotion { speed: field(&motion, "motion", "speed")?, lead_start: field(&motion, "motion", "start_position")? };
-    let problem = Problem::new(Box::new(beam), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
+    let mut problem = Problem::new(Box::new(beam), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
+    if let Some(e) = &excitation {
+        problem = problem.with_excitation(excitation_of(e)?).map_err(to_py)?;
+    }
     let init = InitialState {
         track_u: vector(&initial, "initial", "track_displacement")?,
         track_v: vector(&initial, "initial", "track_velocity")?,
