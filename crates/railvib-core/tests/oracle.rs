@@ -76,7 +76,12 @@ fn dense_reference(p: &Problem, dt: f64, set: &AlphaSet) -> Vec<f64> {
                 cc[a * n + b] += g[a] * D_C * g[b];
             }
         }
-        let f: Vec<f64> = (0..n).map(|i| Q * nv[i]).collect();
+        // the rail profile under the wheel enters as a force: f_r = -(k r + d v r'), on the
+        // rail +N f_r, on the wheel -f_r
+        let (r, dr) = p.excitation.profile(0, s, time);
+        let f_r = -(K_C * r + D_C * v * dr);
+        let mut f: Vec<f64> = (0..n).map(|i| (Q + f_r) * nv[i]).collect();
+        f[nt] -= f_r;
         (mm, cc, kk, f, nv, dnv)
     };
     let mv = |a: &[f64], x: &[f64]| -> Vec<f64> { (0..n).map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum()).collect() };
@@ -107,7 +112,8 @@ fn dense_reference(p: &Problem, dt: f64, set: &AlphaSet) -> Vec<f64> {
         }
         let w: f64 = (0..nt).map(|i| nv[i] * u[i]).sum();
         let wd: f64 = (0..nt).map(|i| nv[i] * ud[i] + v * dnv[i] * u[i]).sum();
-        forces.push(Q + K_C * (u[nt] - w) + D_C * (ud[nt] - wd));
+        let (r, dr) = p.excitation.profile(0, p.motion.lead_start + v * step as f64 * dt, step as f64 * dt);
+        forces.push(Q + K_C * (u[nt] - w - r) + D_C * (ud[nt] - wd - v * dr));
     }
     forces
 }
@@ -132,6 +138,31 @@ fn every_implicit_member_matches_the_dense_coupled_system() {
             assert!((force[step] - reference[step]).abs() < 1e-9 * Q, "{set:?} step {step}: {} vs {}", force[step], reference[step]);
         }
         assert!(force.iter().any(|&f| (f - Q).abs() > 30.0), "the run must be dynamic");
+    }
+}
+
+#[test]
+fn the_rail_profile_enters_every_implicit_member_as_in_the_dense_system() {
+    // a (1 - cos) rail profile (2 mm, 0.6 m) beginning on the track, plus a wheel's periodic
+    // profile, sampled on grids; both are zero, and flat, where the wheel starts
+    let tau = 2.0 * std::f64::consts::PI;
+    let rail = SampledProfile { x0: -0.5, dx: 0.02, values: (0..=150).map(|i| -0.5 + 0.02 * i as f64).map(|x| if x > 0.0 { 1e-3 * (1.0 - (tau * x / 0.6).cos()) } else { 0.0 }).collect() };
+    let wheel = PeriodicProfile { period: 2.9, start: -0.1, values: (0..128).map(|i| 0.5e-4 * (1.0 - (3.0 * tau * i as f64 / 128.0).cos())).collect() };
+    let p = tiny_problem(120).with_excitation(Excitation { rail: Some(rail), wheels: vec![Some(wheel)] }).unwrap();
+    let dt = 2e-4;
+    for set in [AlphaSet::newmark(dt, 0.25, 0.5).unwrap(), AlphaSet::hht(dt, -0.2).unwrap(), AlphaSet::generalized_alpha(dt, 0.5).unwrap()] {
+        let out = run(&p, &Integrator::Implicit(set));
+        let reference = dense_reference(&p, dt, &set);
+        let force = out.data("contact_force");
+        for step in 0..=p.n_steps {
+            assert!((force[step] - reference[step]).abs() < 1e-9 * Q, "{set:?} step {step}: {} vs {}", force[step], reference[step]);
+        }
+        let smooth = run(&tiny_problem(120), &Integrator::Implicit(set));
+        let diff = force.iter().zip(smooth.data("contact_force")).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff > 0.05 * Q, "the profile must excite the run ({diff} N)");
+        let irr = out.data("irregularity_under_wheel");
+        let x = p.motion.lead_start + p.motion.speed * 50.0 * dt;
+        assert!((irr[50] - p.excitation.profile(0, x, 50.0 * dt).0).abs() < 1e-15);
     }
 }
 

@@ -1,0 +1,158 @@
+"""Rail irregularities and wheel defects against references the code did not produce: the
+variance and spectrum of generated profiles, the single-DOF closed form of a mass riding a
+harmonic profile, the geometry of a wheel flat."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+import scipy.signal
+
+import railvib
+from railvib.contact import CONTACT_LAWS
+from railvib.errors import CaseError, RailvibWarning
+from railvib.irregularity import SPECTRA, Psd
+from conftest import uniform_track
+
+
+@pytest.mark.parametrize("name", sorted(SPECTRA))
+def test_generated_profile_has_the_variance_and_spectrum_of_its_psd(name):
+    """Over a long profile, the mean variance over seeds equals the integral of S over the band
+    within 3 %, and the Welch spectrum follows S inside the band."""
+    lo, hi = 2.0, 40.0
+    dx = 0.05
+    x = np.arange(0.0, 8000.0, dx)
+    band = (2 * np.pi / hi, 2 * np.pi / lo)
+    om = np.linspace(*band, 20001)
+    target = np.trapezoid(SPECTRA[name](om), om)
+    variances, spectra = [], []
+    for seed in range(8):
+        r = Psd(spectrum=name, min_wavelength=lo, max_wavelength=hi, seed=seed).sample(x)
+        variances.append(r.var())
+        f, p = scipy.signal.welch(r, fs=1.0 / dx, nperseg=8192)  # one-sided, per cycle/m
+        spectra.append(p)
+    assert np.mean(variances) == pytest.approx(target, rel=0.03)
+    omega, s_welch = 2 * np.pi * f, np.mean(spectra, axis=0) / (2 * np.pi)  # per rad/m
+    inside = (omega > 1.3 * band[0]) & (omega < 0.8 * band[1])
+    ratio = s_welch[inside] / SPECTRA[name](omega[inside])
+    assert np.median(np.abs(np.log(ratio))) < 0.15 and np.abs(np.log(ratio)).max() < 0.7
+
+
+def test_same_seed_same_profile_other_seed_other_profile():
+    x = np.arange(0.0, 500.0, 0.05)
+    a = Psd(spectrum="fra-5", min_wavelength=1.5, max_wavelength=60.0, seed=7).sample(x)
+    b = Psd(spectrum="fra-5", min_wavelength=1.5, max_wavelength=60.0, seed=7).sample(x)
+    c = Psd(spectrum="fra-5", min_wavelength=1.5, max_wavelength=60.0, seed=8).sample(x)
+    assert np.array_equal(a, b) and not np.allclose(a, c)
+
+
+def stiff_track_mass_case(speed, wavelength, amplitude=1e-4, mass=1000.0, law="linear-hertz"):
+    """A moving unsprung mass on a very stiff track over a harmonic irregularity."""
+    track = uniform_track(length=80.0, element_length=0.5, stiffness=1e13)
+    train = railvib.Train(speed=speed, vehicles=(railvib.MovingMass(mass=mass),), start_position=0.0)
+    contact = railvib.Contact(law=law, **({"stiffness": 1e8} if not CONTACT_LAWS[law].nonlinear else {}))
+    dt = min(2e-5, wavelength / speed / 200)
+    case = railvib.Case(track=track, train=train, contact=contact, solver=railvib.Solver(time_step=dt, end_time=70.0 / speed), output=railvib.Output(every=1, field_every=0, envelopes=False))
+    case = case.with_overrides({"track.irregularity": {"kind": "harmonic", "amplitude": amplitude, "wavelength": wavelength}, "track.irregularity_taper": 20 * wavelength})
+    return case
+
+
+@pytest.mark.parametrize("beta", [0.5, 0.8, 1.3, 2.0])
+def test_a_mass_on_a_harmonic_profile_follows_the_single_dof_closed_form(beta):
+    """Force amplitude m w^2 r0 / |1 - w^2/w0^2| (w = 2 pi v / lambda, w0^2 = k/m), and the mass's
+    own amplitude r0 / |1 - w^2/w0^2|, within 1 %, on both sides of resonance."""
+    m, k, r0, lam = 1000.0, 2e8, 1e-4, 1.0
+    w0 = math.sqrt(k / m)
+    speed = beta * w0 * lam / (2 * math.pi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        res = railvib.simulate(stiff_track_mass_case(speed, lam, r0, m))
+    x, t = res.wheelset_position[:, 0], res.time
+    steady = (x > 45.0) & (x < 68.0)
+    w = 2 * math.pi * speed / lam
+
+    def forced_amplitude(signal):
+        """The amplitude at the forcing frequency, fitted apart from the free vibration at w0
+        that the start leaves in the undamped system."""
+        ts = t[steady]
+        basis = np.stack([np.cos(w * ts), np.sin(w * ts), np.cos(w0 * ts), np.sin(w0 * ts), np.ones_like(ts)], axis=1)
+        c, *_ = np.linalg.lstsq(basis, signal[steady], rcond=None)
+        return math.hypot(c[0], c[1])
+
+    force_amp = m * w**2 * r0 / abs(1 - (w / w0) ** 2)
+    assert forced_amplitude(res.contact_force[:, 0] - res.static_load[0]) == pytest.approx(force_amp, rel=0.01)
+    assert forced_amplitude(res.wheelset_displacement[:, 0]) == pytest.approx(r0 / abs(1 - (w / w0) ** 2), rel=0.01)
+
+
+@pytest.mark.parametrize("law", sorted(CONTACT_LAWS))
+@pytest.mark.parametrize("one_sided", [False, True])
+def test_every_law_takes_the_excitation(law, one_sided):
+    """Well below resonance a mass follows the profile and the force amplitude approaches the
+    same single-DOF value for every law (the nonlinear laws about their tangent stiffness)."""
+    case = stiff_track_mass_case(10.0, 2.0, 2e-5, law=law).with_overrides({"contact.one_sided": one_sided, "solver.end_time": 5.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        res = railvib.simulate(case)
+    x = res.wheelset_position[:, 0]
+    steady = x > 45.0
+    w = 2 * math.pi * 10.0 / 2.0
+    expected = 1000.0 * w**2 * 2e-5  # far below resonance: m w^2 r0
+    dyn = res.contact_force[steady, 0] - res.static_load[0]
+    assert 0.5 * (dyn.max() - dyn.min()) == pytest.approx(expected, rel=0.05)
+    assert np.abs(res.irregularity_under_wheel[steady, 0]).max() == pytest.approx(2e-5, rel=1e-3)
+
+
+def test_a_wheel_flat_at_low_speed_follows_the_flat_and_at_speed_loses_contact(reference_case):
+    """At 2 m/s on one-sided contact the wheel centre drops by the flat's depth profile, R (1 -
+    cos theta0 / cos phi); at 30 m/s the wheel leaves the rail at the flat and lands again."""
+    radius, length = 0.46, 0.05
+    base = reference_case.with_overrides({"contact.one_sided": True, "train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 1, "length": length, "angle": 60.0}], "output.field_every": 0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        slow = railvib.simulate(base.with_overrides({"train.speed": 2.0, "solver.end_time": 0.9, "solver.time_step": 2e-5}))
+        fast = railvib.simulate(base.with_overrides({"train.speed": 30.0, "solver.end_time": 0.4}))
+    depth = radius * (1 - math.cos(length / (2 * radius)))
+    irr = slow.irregularity_under_wheel[:, 0]
+    assert irr.max() == pytest.approx(depth, rel=1e-2)
+    # the flat reaches the contact after the wheel turns 60 degrees
+    x_flat = slow.wheelset_position[np.argmax(irr), 0] - slow.case.train.start_position
+    assert x_flat == pytest.approx(math.radians(60.0) * radius, abs=2e-3)
+    # quasi-static: the wheelset follows the rail surface plus the flat, up to its contact deflection
+    follow = slow.wheelset_displacement[:, 0] - slow.rail_displacement_under_wheel[:, 0]
+    k = slow.contact_stiffness[0]
+    compression = (slow.contact_force[:, 0] - slow.static_load[0]) / k
+    np.testing.assert_allclose(follow - irr, compression, atol=0.03 * depth)
+    assert len(fast.events.for_wheelset(1)) >= 1 and fast.events.ended[fast.events.wheelset == 1].all()
+    assert len(slow.events) == 0
+
+
+def test_defects_and_irregularity_keys_are_checked(reference_case):
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-9"}})
+    assert err.value.field == "track.irregularity[0].spectrum"
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"track.irregularity": {"kind": "harmonic", "amplitude": 1e-3, "wavelength": 5.0, "seed": 2}})
+    assert err.value.field == "track.irregularity[0].seed"
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "min_wavelength": 50.0, "max_wavelength": 10.0}})
+    assert err.value.field == "track.irregularity[0].max_wavelength"
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 40, "length": 0.05}]})
+    assert err.value.field == "train.wheel_defects[0].wheelset"
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"track.irregularity": {"kind": "profile", "file": "no-such.csv"}})
+    assert err.value.field == "track.irregularity[0].file"
+    seeded = reference_case.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-4"}})
+    assert seeded.with_overrides({"track.irregularity.seed": 5}).track.irregularity[0].seed == 5
+
+
+def test_a_measured_profile_is_read_and_interpolated(tmp_path, reference_case):
+    xs = np.linspace(-5.0, 120.0, 2001)
+    rs = 1e-3 * np.sin(2 * np.pi * xs / 7.0)
+    f = tmp_path / "profile.csv"
+    f.write_text("x_m,r_m\n" + "\n".join(f"{a:.12g},{b:.12g}" for a, b in zip(xs, rs)))
+    case = reference_case.with_overrides({"track.irregularity": {"kind": "profile", "file": str(f)}, "track.irregularity_taper": 0.01, "solver.end_time": 0.5})
+    res = railvib.simulate(case)
+    nodes = res.node_positions
+    np.testing.assert_allclose(res.rail_irregularity[nodes > 1.0], 1e-3 * np.sin(2 * np.pi * nodes[nodes > 1.0] / 7.0), atol=2e-6)
