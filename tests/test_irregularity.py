@@ -156,3 +156,40 @@ def test_a_measured_profile_is_read_and_interpolated(tmp_path, reference_case):
     res = railvib.simulate(case)
     nodes = res.node_positions
     np.testing.assert_allclose(res.rail_irregularity[nodes > 1.0], 1e-3 * np.sin(2 * np.pi * nodes[nodes > 1.0] / 7.0), atol=2e-6)
+
+
+@pytest.mark.parametrize("name", ["irregular-track", "wheel-flat"])
+def test_the_shipped_examples_load_and_run(name):
+    case = railvib.example_case(name).with_overrides({"solver.end_time": 0.3})
+    res = railvib.simulate(case)
+    assert np.abs(res.irregularity_under_wheel).max() > 1e-4
+
+
+def test_a_sweep_over_seeds_gives_monte_carlo_statistics(tmp_path, reference_case):
+    """railvib sweep --vary track.irregularity.seed=1:N:1: per wheelset and speed, the mean, std,
+    P95/P99 of the extremes over the seeds and the probability of a contact loss, equal to the
+    statistics of the individual runs."""
+    from railvib.sweep import parse_vary, run_sweep
+
+    case = reference_case.with_overrides(
+        {"track.irregularity": {"kind": "psd", "spectrum": "fra-5", "min_wavelength": 2.0, "max_wavelength": 30.0}, "solver.end_time": 1.2, "output.field_every": 0, "contact.one_sided": True}
+    )
+    axes = [parse_vary("track.irregularity.seed=1:6:1"), parse_vary("train.speed=50,70")]
+    assert axes[0].values == (1, 2, 3, 4, 5, 6)
+    ds = run_sweep(case, axes, workers=2)
+    peaks = ds["peak_max_percent"].sel({"train.speed": 70.0, "wheelset": 1}).values
+    assert len(set(peaks)) == 6  # every seed a different realization
+    sel = {"train.speed": 70.0, "wheelset": 1}
+    assert float(ds["peak_max_percent_mean"].sel(sel)) == pytest.approx(peaks.mean())
+    assert float(ds["peak_max_percent_std"].sel(sel)) == pytest.approx(peaks.std(ddof=1))
+    assert float(ds["peak_max_percent_p95"].sel(sel)) == pytest.approx(np.percentile(peaks, 95))
+    lows = ds["peak_min_percent"].sel(sel).values
+    assert float(ds["peak_min_percent_p99"].sel(sel)) == pytest.approx(np.percentile(lows, 1))
+    loss = (ds["contact_loss_count"].sel(sel).values > 0).mean()
+    assert float(ds["contact_loss_probability"].sel(sel)) == pytest.approx(loss)
+    assert "rail_stress_max_p95" in ds and float(ds["rail_stress_max_mean"].sel({"train.speed": 70.0})) > 0
+    # a single seed run reproduces its grid point
+    single = railvib.simulate(case.with_overrides({"track.irregularity.seed": 3, "train.speed": 70.0}))
+    from railvib.sweep import run_metrics
+
+    assert run_metrics(single, (ds.attrs["window_start_m"], ds.attrs["window_end_m"]))["peak_max_percent"][0] == peaks[2]

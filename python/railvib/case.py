@@ -20,7 +20,7 @@ from .settings import Output, Solver
 from .track import Track
 from .train import Train
 
-EXAMPLES = {"stiffness-step": "stiffness_step.toml"}
+EXAMPLES = {"stiffness-step": "stiffness_step.toml", "irregular-track": "irregular_track.toml", "wheel-flat": "wheel_flat.toml"}
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ class CaseStore:
 
         from .netcdf import write_dataset
 
-        data = {name: (("wheelset",), np.asarray(v)) for name, v in metrics.items()}
+        data = {name: (("wheelset",) if np.ndim(v) == 1 else (), np.asarray(v)) for name, v in metrics.items()}
         ds = xr.Dataset(data, attrs={"status": int(status), "message": message, "key": key})
         return write_dataset(ds, self.path(key))
 

@@ -100,7 +100,15 @@ def run_metrics(result: Result, window: tuple[float, float]) -> dict[str, np.nda
     in_win = (ev.start_position >= window[0]) & (ev.start_position <= window[1])
     count = np.array([int(((ev.wheelset == j + 1) & in_win).sum()) for j in range(n_w)])
     duration = np.array([float(ev.duration[(ev.wheelset == j + 1) & in_win].sum()) for j in range(n_w)])
+    stress = result.rail_stress()
+    in_nodes = (result.node_positions >= window[0]) & (result.node_positions <= window[1])
+    if stress is not None and "max" in stress and in_nodes.any():
+        stress_max, stress_min = np.array(stress["max"][in_nodes].max()), np.array(stress["min"][in_nodes].min())
+    else:
+        stress_max = stress_min = np.array(np.nan)
     return {
+        "rail_stress_max": stress_max,
+        "rail_stress_min": stress_min,
         "peak_max_percent": peak_max,
         "peak_min_percent": peak_min,
         "min_contact_force": f_min,
@@ -112,6 +120,8 @@ def run_metrics(result: Result, window: tuple[float, float]) -> dict[str, np.nda
 
 
 METRIC_ATTRS = {
+    "rail_stress_max": ("Pa", "largest rail foot stress at the nodes in the window (NaN without track.rail.section_modulus)"),
+    "rail_stress_min": ("Pa", "smallest rail foot stress at the nodes in the window"),
     "peak_max_percent": ("%", "largest contact force in the window, % of static load"),
     "peak_min_percent": ("%", "smallest contact force in the window, % of static load"),
     "min_contact_force": ("N", "smallest recorded contact force in the window"),
@@ -121,6 +131,9 @@ METRIC_ATTRS = {
     "newton_iterations_per_step": ("1", "mean Newton iterations per step of the run"),
 }
 
+
+#: metrics of a whole case (not per wheelset)
+CASE_METRICS = ("rail_stress_max", "rail_stress_min")
 
 #: the most grid cases a sweep runs unless told otherwise (``max_cases``, ``--max-cases``)
 MAX_CASES = 10_000
@@ -179,7 +192,7 @@ def _check_axis_values(case: Case, axes: list[Axis], tries: int = 50) -> None:
 
 
 def _failed_metrics(n_w: int) -> dict[str, np.ndarray]:
-    out = {name: np.full(n_w, np.nan) for name in METRIC_ATTRS}
+    out = {name: np.full(n_w, np.nan) if name not in CASE_METRICS else np.array(np.nan) for name in METRIC_ATTRS}
     out["contact_loss_count"] = np.full(n_w, -1)
     return out
 
@@ -270,10 +283,12 @@ def run_sweep(
     shape = tuple(len(a.values) for a in axes) + (n_w,)
     dims = tuple(keys) + ("wheelset",)
     data = {}
-    for name, (unit, doc) in METRIC_ATTRS.items():
-        arr = np.array([r[0][name] for r in results]).reshape(shape)
-        data[name] = (dims, arr, {"units": unit, "long_name": doc})
     grid_shape = shape[:-1]
+    for name, (unit, doc) in METRIC_ATTRS.items():
+        if name in CASE_METRICS:
+            data[name] = (dims[:-1], np.array([float(r[0][name]) for r in results]).reshape(grid_shape), {"units": unit, "long_name": doc})
+        else:
+            data[name] = (dims, np.array([r[0][name] for r in results]).reshape(shape), {"units": unit, "long_name": doc})
     data["status"] = (dims[:-1], np.array([r[1] for r in results], dtype=np.int8).reshape(grid_shape), {"units": "1", "long_name": "0: the case ran; 1: it failed (see message)"})
     data["message"] = (dims[:-1], np.array([r[2] for r in results], dtype=str).reshape(grid_shape), {"long_name": "why a case failed (empty when it ran)"})
     coords = {a.key: (a.key, np.array(a.values, dtype=object if any(isinstance(v, str) for v in a.values) else None)) for a in axes}
@@ -289,6 +304,9 @@ def run_sweep(
         onset = speed.where(any_loss).min("train.speed", skipna=True)
         ds["contact_loss_onset_speed"] = onset.assign_attrs(units="m/s", long_name="lowest swept speed with a contact loss in the window (NaN: none)")
         ds["highest_speed_without_loss"] = speed.where(~any_loss & ok).max("train.speed", skipna=True).assign_attrs(units="m/s", long_name="highest swept speed without contact loss")
+    seeds = [k for k in keys if k.split(".")[-1] == "seed"]
+    if seeds:
+        ds = monte_carlo(ds, seeds[0])
     from . import __version__
 
     ds.attrs.update(
@@ -303,6 +321,34 @@ def run_sweep(
         }
     )
     return ds
+
+
+MONTE_CARLO_METRICS = ("peak_max_percent", "peak_min_percent", "rail_stress_max", "rail_stress_min")
+
+
+def monte_carlo(ds, seed_dim: str):
+    """Statistics over the random seeds of a sweep, per wheelset and grid point of the other
+    keys: mean, standard deviation, P95 and P99 of the contact-force and rail-stress extremes
+    (``<metric>_mean``, ``_std``, ``_p95``, ``_p99``; P95 of a minimum is its 5 % quantile, the
+    value it falls below in 5 % of the realizations), and the probability of a contact loss in the
+    window. Failed cases are left out; ``n_realizations`` counts the others."""
+    ok = ds["status"] == 0
+    out = ds.copy()
+    for name in MONTE_CARLO_METRICS:
+        if name not in ds:
+            continue
+        x = ds[name].where(ok)
+        unit = ds[name].attrs.get("units", "")
+        low = name.endswith("_min") or "min" in name.split("_")
+        out[f"{name}_mean"] = x.mean(seed_dim, skipna=True).assign_attrs(units=unit, long_name=f"mean over the seeds of {name}")
+        out[f"{name}_std"] = x.std(seed_dim, skipna=True, ddof=1).assign_attrs(units=unit, long_name=f"standard deviation over the seeds of {name}")
+        for p in (95, 99):
+            q = (100 - p) / 100 if low else p / 100
+            out[f"{name}_p{p}"] = x.quantile(q, dim=seed_dim, skipna=True).drop_vars("quantile").assign_attrs(units=unit, long_name=f"P{p} over the seeds of {name} ({'lower' if low else 'upper'} tail)")
+    lost = (ds["contact_loss_count"] > 0).where(ok)
+    out["contact_loss_probability"] = lost.mean(seed_dim, skipna=True).assign_attrs(units="1", long_name="fraction of the seeds with a contact loss in the window")
+    out["n_realizations"] = ok.sum(seed_dim).assign_attrs(units="1", long_name="seeds that ran")
+    return out
 
 
 def failure_summary(ds) -> str:
