@@ -175,6 +175,18 @@ def main():
         rows.append(r)
 
     rows.extend(integrator_rows(base, args.repeat))
+    irregular = base.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "min_wavelength": 1.5, "max_wavelength": 50.0}, "contact.one_sided": True})
+    for label, case in (("smooth, one-sided", base.with_overrides({"contact.one_sided": True})), ("FRA 4 irregularity, one-sided", irregular)):
+        r = row(f"excitation: {label}", case, args.repeat)
+        r["group"] = "excitation"
+        rows.append(r)
+    mc_seconds = None
+    if not args.quick:
+        from railvib.sweep import parse_vary, run_sweep
+
+        t0 = time.perf_counter()
+        run_sweep(irregular, [parse_vary("track.irregularity.seed=1:50:1")], workers=os.cpu_count())
+        mc_seconds = time.perf_counter() - t0
 
     # the reference case side by side with the minimum per-step work in plain C
     ref = railvib.simulate(base)
@@ -192,6 +204,8 @@ def main():
     for r in rows:
         print(f"{r['case']:28s} {r['law']:34s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f} {r['newton_iterations_per_step']:7.2f}")
     print(f"reference case, whole railvib.simulate (assembly included): {whole:.4f} s; plain C kernel of the minimum per-step work: {kernel:.4f} s; ratio {whole / kernel:.2f}")
+    if mc_seconds is not None:
+        print(f"Monte-Carlo sweep of the reference case over 50 seeds (FRA 4), {os.cpu_count()} threads: {mc_seconds:.1f} s")
     for km, t in assembly.items():
         print(f"assembly of a {km:g} km Winkler track (0.5 m elements, {int(km * 2000)} elements): {t:.4f} s")
     for law, mb in memory.items():
@@ -199,7 +213,7 @@ def main():
     print(f"whole CLI run of the reference case (railvib run, incl. start-up and NetCDF): {cli:.2f} s")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
+    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "monte_carlo_50_seeds_s": mc_seconds, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
     print(f"wrote {out}")
 
 

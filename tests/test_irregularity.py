@@ -193,3 +193,38 @@ def test_a_sweep_over_seeds_gives_monte_carlo_statistics(tmp_path, reference_cas
     from railvib.sweep import run_metrics
 
     assert run_metrics(single, (ds.attrs["window_start_m"], ds.attrs["window_end_m"]))["peak_max_percent"][0] == peaks[2]
+
+
+def test_dipped_joint_p2_force_is_of_the_size_of_jenkins_formula():
+    """Jenkins et al. (1974): P2 = P0 + 2a v sqrt(Mu/(Mu+Mt)) [1 - Ct pi / (4 sqrt(Kt (Mu+Mt)))]
+    sqrt(Kt Mu), for a wheel of unsprung mass Mu meeting a joint of total dip angle 2a on a
+    lumped track Kt, Mt, Ct. railvib's track is a continuous beam; its low-frequency point
+    receptance 1/(2 sqrt2 EJ^1/4 (k - m w^2 + i w c)^3/4) expands to Kt = 2k/beta,
+    Mt = 3m/(2 beta), Ct = 3c/(2 beta). A plausibility check (Jenkins' lumped track and his
+    sharp-kink idealization): the P2 increment lies within 0.8-1.6 times the formula's (measured:
+    1.2-1.4 at 20-50 m/s on the reference soft track) and grows with speed as the formula does."""
+    import scipy.signal
+
+    ej, m, k, c = 2 * 2.1e11 * 3038.3e-8, 2 * 60.21, 1.3e8, 2.8667e5
+    beta = (k / (4 * ej)) ** 0.25
+    kt, mt, ct = 2 * k / beta, 3 * m / (2 * beta), 3 * c / (2 * beta)
+    mu, p0, depth, length = 2400.0, 136e3, 9e-3, 3.0  # a V of 2a = 4 depth / length = 0.012 rad
+    ratios, increments = [], []
+    for v in (20.0, 40.0):
+        track = uniform_track(length=120.0, element_length=0.125, stiffness=k, damping=c)
+        train = railvib.Train(speed=v, vehicles=(railvib.MovingMass(mass=mu, extra_load=p0 - mu * 9.81),))
+        case = railvib.Case(track=track, train=train, solver=railvib.Solver(time_step=2e-5, end_time=75.0 / v), output=railvib.Output(field_every=0, envelopes=False))
+        case = case.with_overrides({"track.defects": [{"kind": "dipped-joint", "position": 60.0, "depth": depth, "length": length, "shape": "v"}]})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RailvibWarning)
+            res = railvib.simulate(case)
+        b, a = scipy.signal.butter(4, 150.0, fs=1 / 2e-5)  # P2 is the low-frequency peak
+        force = scipy.signal.filtfilt(b, a, res.contact_force[:, 0])
+        x = res.wheelset_position[:, 0]
+        after = (x > 60.0) & (x < 60.0 + 0.03 * v)
+        p2 = force[after].max() - p0
+        jenkins = 4 * depth / length * v * math.sqrt(mu / (mu + mt)) * (1 - ct * math.pi / (4 * math.sqrt(kt * (mu + mt)))) * math.sqrt(kt * mu)
+        ratios.append(p2 / jenkins)
+        increments.append(p2)
+    assert all(0.8 < r < 1.6 for r in ratios), ratios
+    assert increments[1] > 1.5 * increments[0]

@@ -195,6 +195,8 @@ def plot_sweep(ds, path: str | Path) -> Path:
     combination of the other axes (e.g. per contact law); worst wheelset of the train."""
     import itertools
 
+    if "n_realizations" in ds:
+        return plot_monte_carlo(ds, path)
     plt = _plt()
     axes = [d for d in ds["peak_max_percent"].dims if d != "wheelset"]
     numeric = [d for d in axes if np.issubdtype(ds[d].dtype, np.number)]
@@ -222,3 +224,42 @@ def plot_sweep(ds, path: str | Path) -> Path:
         axs[0].legend(fontsize=8)
     p = Path(path)
     return _save(fig, p)
+
+
+def plot_monte_carlo(ds, path: str | Path) -> Path:
+    """A Monte-Carlo sweep (a seed axis): P95 and mean of the largest contact force, P95 (lower
+    tail) of the smallest, and the probability of a contact loss, against the speed (or the first
+    numeric axis), one colour per combination of the other axes; worst wheelset of the train."""
+    import itertools
+
+    plt = _plt()
+    seed = next(d for d in ds["peak_max_percent"].dims if d.split(".")[-1] == "seed")
+    axes = [d for d in ds["peak_max_percent_p95"].dims if d != "wheelset"]
+    numeric = [d for d in axes if np.issubdtype(ds[d].dtype, np.number)]
+    xdim = "train.speed" if "train.speed" in axes else (numeric[0] if numeric else axes[0])
+    others = [d for d in axes if d != xdim]
+    combos = list(itertools.product(*[ds[d].values for d in others])) if others else [()]
+    fig, axs = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    colours = plt.cm.viridis(np.linspace(0.0, 0.85, max(len(combos), 1))) if len(combos) > 8 else [f"C{i}" for i in range(len(combos))]
+    for colour, combo in zip(colours, combos):
+        sel = dict(zip(others, combo))
+        label = ", ".join(f"{v}" if isinstance(v, str) else f"{k} = {v}" for k, v in sel.items()) or "all"
+        sub = ds.sel(sel) if sel else ds
+        x = sub[xdim].values
+        axs[0].plot(x, sub["peak_max_percent_p95"].max("wheelset"), "o-", ms=3, color=colour, label=f"{label}: P95")
+        axs[0].plot(x, sub["peak_max_percent_mean"].max("wheelset"), "--", color=colour, lw=1, label=f"{label}: mean")
+        axs[1].plot(x, sub["peak_min_percent_p95"].min("wheelset"), "o-", ms=3, color=colour, label=label)
+        axs[2].plot(x, sub["contact_loss_probability"].max("wheelset"), "o-", ms=3, color=colour, label=label)
+    n = int(ds["n_realizations"].min())
+    axs[0].set_ylabel("max contact force [% static]")
+    axs[1].set_ylabel("min contact force, P95 low [% static]")
+    axs[1].axhline(0.0, color="k", lw=0.6)
+    axs[2].set_ylabel("probability of contact loss")
+    axs[2].set_ylim(-0.03, 1.03)
+    axs[2].set_xlabel(xdim + (" [m/s]" if xdim == "train.speed" else ""))
+    axs[0].set_title(f"Monte-Carlo sweep over {n} seeds ({seed}): window {ds.attrs.get('window_start_m', 0):g}-{ds.attrs.get('window_end_m', 0):g} m, worst wheelset")
+    for a in axs:
+        a.grid(alpha=0.3)
+    axs[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.subplots_adjust(right=0.72)
+    return _save(fig, Path(path))

@@ -371,7 +371,22 @@ def _toml(v) -> str:
 
 
 def onset_summary(ds) -> str:
-    """Lines telling the contact-loss onset speed per combination of the other axes."""
+    """Lines telling the contact-loss onset speed per combination of the other axes (for a
+    Monte-Carlo sweep: the probability of a contact loss per speed)."""
+    if "contact_loss_probability" in ds:
+        prob = ds["contact_loss_probability"].max("wheelset")
+        others = [d for d in prob.dims if d != "train.speed"]
+        lines = []
+        for combo in (itertools.product(*[ds[d].values for d in others]) if others else [()]):
+            sel = dict(zip(others, combo))
+            p = prob.sel(sel) if sel else prob
+            label = ", ".join(f"{k} = {_toml(v)}" for k, v in sel.items()) or "all"
+            if "train.speed" in p.dims:
+                text = ", ".join(f"{float(p.sel({'train.speed': v})):.2f} at {_toml(v)} m/s" for v in ds["train.speed"].values)
+            else:
+                text = f"{float(p):.2f}"
+            lines.append(f"{label}: probability of a contact loss {text} ({int(ds['n_realizations'].min())} seeds)")
+        return "\n".join(lines)
     if "contact_loss_onset_speed" not in ds:
         n = int((ds["contact_loss_count"] > 0).sum())
         return f"{n} grid point(s) x wheelset(s) with contact loss in the window"
