@@ -228,3 +228,45 @@ def test_dipped_joint_p2_force_is_of_the_size_of_jenkins_formula():
         increments.append(p2)
     assert all(0.8 < r < 1.6 for r in ratios), ratios
     assert increments[1] > 1.5 * increments[0]
+
+
+def moving_receptance(omega, speed, ej, m, k, c):
+    """The Winkler beam's receptance under a harmonic load F e^(i omega t) moving at ``speed``:
+    in the moving frame W(xi) e^(i omega t), EJ W'''' + m (i omega - v d/dxi)^2 W + c (i omega -
+    v d/dxi) W + k W = F delta(xi), so alpha = W(0)/F = (1/2 pi) int dkappa / D(kappa) with
+    D = EJ kappa^4 - m (omega - v kappa)^2 + i c (omega - v kappa) + k."""
+    import scipy.integrate
+
+    def d(q):
+        return ej * q**4 - m * (omega - speed * q) ** 2 + 1j * c * (omega - speed * q) + k
+
+    re = scipy.integrate.quad(lambda q: (1 / d(q)).real, -np.inf, np.inf, limit=400)[0]
+    im = scipy.integrate.quad(lambda q: (1 / d(q)).imag, -np.inf, np.inf, limit=400)[0]
+    return (re + 1j * im) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("speed, wavelength", [(30.0, 2.0), (30.0, 0.5), (50.0, 1.0)])
+def test_a_mass_on_the_real_track_follows_the_moving_receptance_closed_form(speed, wavelength):
+    """A mass M on the contact spring k_c over a harmonic profile r0 on the damped Winkler beam:
+    the contact force amplitude is k_c r0 / |1 - k_c/(M w^2) + k_c alpha_v(w)|, with alpha_v the
+    beam's moving receptance (the contact spring in series with the track), within 1 %. Far from
+    the stiff-track value where the track takes part (almost twice it at 0.5 m)."""
+    ej, m, k, c = 2 * 2.1e11 * 3038.3e-8, 2 * 60.21, 1.3e8, 2.8667e5
+    mass, r0, kc = 1200.0, 1e-4, 2e9
+    w = 2 * np.pi * speed / wavelength
+    expected = kc * r0 / abs(1 - kc / (mass * w * w) + kc * moving_receptance(w, speed, ej, m, k, c))
+    track = uniform_track(length=120.0, element_length=0.25, stiffness=k, damping=c)
+    train = railvib.Train(speed=speed, vehicles=(railvib.MovingMass(mass=mass),))
+    case = railvib.Case(
+        track=track, train=train, contact=railvib.Contact(law="linear-hertz", stiffness=kc / 2),
+        solver=railvib.Solver(time_step=min(1e-4, wavelength / speed / 100), end_time=100.0 / speed), output=railvib.Output(field_every=0, envelopes=False),
+    )
+    case = case.with_overrides({"track.irregularity": {"kind": "harmonic", "amplitude": r0, "wavelength": wavelength}, "track.irregularity_taper": 5.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        res = railvib.simulate(case)
+    x, t = res.wheelset_position[:, 0], res.time
+    s = (x > 50) & (x < 95)
+    basis = np.stack([np.cos(w * t[s]), np.sin(w * t[s]), np.ones(s.sum())], axis=1)
+    coef, *_ = np.linalg.lstsq(basis, res.contact_force[s, 0], rcond=None)
+    assert math.hypot(coef[0], coef[1]) == pytest.approx(expected, rel=0.01)
