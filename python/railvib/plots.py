@@ -84,18 +84,27 @@ def plot_result(ds, out: str | Path) -> list[Path]:
             a.grid(alpha=0.3)
         files.append(_save(fig, d / "track_sections.png"))
 
-    if ds.sizes.get("field_time", 0) > 1:
+    per_step = "track_displacement_max" in ds
+    if per_step or ds.sizes.get("field_time", 0) > 1:
         fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
         x = ds["node"].values
-        w = 1e3 * ds["track_displacement_field"].values
-        m = 1e-3 * ds["bending_moment_field"].values
-        axs[0].fill_between(x, w.min(0), w.max(0), alpha=0.4, label="envelope")
-        axs[0].plot(x, w[-1], lw=0.8, label=f"t = {ds['field_time'].values[-1]:.3f} s")
-        axs[1].fill_between(x, m.min(0), m.max(0), alpha=0.4)
+        if per_step:  # taken at every time step by the core
+            w_lo, w_hi = 1e3 * ds["track_displacement_min"].values, 1e3 * ds["track_displacement_max"].values
+            m_lo, m_hi = 1e-3 * ds["bending_moment_min"].values, 1e-3 * ds["bending_moment_max"].values
+            what = "envelope over every time step"
+        else:
+            w = 1e3 * ds["track_displacement_field"].values
+            m = 1e-3 * ds["bending_moment_field"].values
+            w_lo, w_hi, m_lo, m_hi = w.min(0), w.max(0), m.min(0), m.max(0)
+            what = f"envelope of {ds.sizes['field_time']} snapshots"
+        axs[0].fill_between(x, w_lo, w_hi, alpha=0.4, label=what)
+        if ds.sizes.get("field_time", 0) > 0:
+            axs[0].plot(x, 1e3 * ds["track_displacement_field"].values[-1], lw=0.8, label=f"t = {ds['field_time'].values[-1]:.3f} s")
+        axs[1].fill_between(x, m_lo, m_hi, alpha=0.4)
         axs[0].set_ylabel("track displacement [mm]")
         axs[1].set_ylabel("bending moment [kN m]")
         axs[1].set_xlabel("x [m]")
-        axs[0].legend(fontsize=8)
+        axs[0].legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2, borderaxespad=0.0)
         for a in axs:
             a.grid(alpha=0.3)
         files.append(_save(fig, d / "track_envelope.png"))
