@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +79,11 @@ class Train:
                 raise CaseError(p, d.wheelset, "is a prescribed moving load: it has no wheel to carry a defect")
 
     def layout(self) -> "TrainLayout":
-        """Wheelset offsets, DOF indices and static loads of the whole train."""
+        """Wheelset offsets, DOF indices and static loads of the whole train (computed once per
+        train: trains are immutable)."""
+        return _layout(self)
+
+    def _build_layout(self) -> "TrainLayout":
         offsets, dofs, loads, masses, wheel_radii, vehicle_of = [], [], [], [], [], []
         block_sizes, blocks = [], []
         dof_names = []
@@ -110,6 +115,15 @@ class Train:
             blocks=blocks,
             dof_names=dof_names,
         )
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(train: Train) -> "TrainLayout":
+    layout = train._build_layout()
+    for value in vars(layout).values():  # shared between callers: read-only
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return layout
 
 
 @dataclass(frozen=True)

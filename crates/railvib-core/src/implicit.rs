@@ -250,13 +250,14 @@ impl<'a> ImplicitStepper<'a> {
         let w = &mut self.w;
         let m = self.coupled.len();
         let v = p.motion.speed;
+        let smooth = p.excitation.is_smooth();
         for i in 0..m {
             let ji = self.coupled[i];
             let pi = &w.points[ji];
             let qi = p.wheels[ji].dof.unwrap();
             let (wy, dwy, _) = pi.interpolate(&w.y_t);
             let whv = pi.value(&w.hv_t);
-            let (r, dr) = p.excitation.profile(ji, pi.x, t1);
+            let (r, dr) = if smooth { (0.0, 0.0) } else { p.excitation.profile(ji, pi.x, t1) };
             let g_free = w.y_v[qi] - wy;
             w.g0[i] = g_free - r;
             w.gd0[i] = s.a1 * g_free + (w.hv_v[qi] - whv) - v * dwy - v * dr;

@@ -269,6 +269,7 @@ impl<'a> Recorder<'a> {
         let v = p.motion.speed;
         let n_w = p.wheels.len();
         p.rail_points(s.time, &mut self.points);
+        let smooth = p.excitation.is_smooth();
         self.h[TIME].2[r] = s.time;
         for (j, w) in p.wheels.iter().enumerate() {
             let pt = &self.points[j];
@@ -280,7 +281,7 @@ impl<'a> Recorder<'a> {
             let k = r * n_w + j;
             self.h[CONTACT].2[k] = w.static_load + s.contact_force[j];
             self.h[WHEEL_X].2[k] = pt.x;
-            self.h[WHEEL_R].2[k] = p.excitation.profile(j, pt.x, s.time).0;
+            self.h[WHEEL_R].2[k] = if smooth { 0.0 } else { p.excitation.profile(j, pt.x, s.time).0 };
             self.h[RAIL_U].2[k] = ww;
             self.h[RAIL_V].2[k] = rail_v;
             self.h[RAIL_A].2[k] = rail_a;
