@@ -32,7 +32,9 @@ def core_track(track: Track) -> dict:
         "mass_per_length": float(track.mass_per_length),
         "retardation_time": float(track.rail.retardation_time),
         "boundary": track.boundary,
-        "foundation": [[s.start, s.end, s.stiffness, s.damping] for s in track.foundation],
+        "foundation": [
+            {"start": s.start, "end": s.end, "stiffness": s.stiffness, "damping": s.damping, "ramp": s.ramp, "ramp_length": s.ramp_length} for s in track.foundation
+        ],
     }
 
 

@@ -47,6 +47,8 @@ class FoundationSegment:
     end: float = param(unit="m", doc="end of the segment", check=positive)
     stiffness: float = param(unit="N/m^2", doc="foundation stiffness per unit length k", check=nonnegative, plausible=(1e6, 1e10), slip="kN/m^2 or MN/m^2 typed as N/m^2?")
     damping: float = param(0.0, unit="N s/m^2", doc="foundation damping per unit length c", check=nonnegative, plausible=(0.0, 1e7))
+    ramp: str = param("step", doc="how k and c pass from the previous segment's values: step, linear or cosine", check=one_of("step", "linear", "cosine"))
+    ramp_length: float = param(0.0, unit="m", doc="length of the ramp, centred on the segment's start", check=nonnegative)
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,17 @@ class Track:
                 raise CaseError(f"{p}.start", seg.start, f"overlaps the previous segment, which ends at {expected:g} m; segments must not overlap")
             if seg.start > expected + tol:
                 raise CaseError(f"{p}.start", seg.start, f"leaves a gap after {expected:g} m; segments must cover the track without gaps")
+            if seg.ramp != "step":
+                if i == 0:
+                    raise CaseError(f"{p}.ramp", seg.ramp, "the first segment has no previous one to ramp from; use 'step'")
+                if not seg.ramp_length > 0:
+                    raise CaseError(f"{p}.ramp_length", seg.ramp_length, f"must be > 0 for a {seg.ramp!r} ramp")
+                prev = self.foundation[i - 1]
+                room = 2 * min(seg.end - seg.start, prev.end - prev.start)
+                if seg.ramp_length > room:
+                    raise CaseError(f"{p}.ramp_length", seg.ramp_length, f"must be at most {room:g} m: half of it lies in each neighbouring segment, which it must not cross")
+            elif seg.ramp_length:
+                raise CaseError(f"{p}.ramp_length", seg.ramp_length, "applies to a 'linear' or 'cosine' ramp only")
             expected = seg.end
         if abs(expected - self.length) > tol:
             raise CaseError(

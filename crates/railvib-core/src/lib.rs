@@ -78,7 +78,7 @@ pub use state::{Dofs, InitialState, State};
 pub use stepper::{stepper_for, StepReport, Stepper};
 pub use track::{PointLoad, RailPoint, TrackModel, TrackMotion};
 pub use vehicles::Vehicles;
-pub use winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+pub use winkler::{Boundary, FoundationSegment, Ramp, WinklerBeam, WinklerSpec};
 
 /// Everything that can go wrong in the core.
 #[derive(Debug, Clone, PartialEq)]

@@ -183,11 +183,11 @@ impl Problem {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::winkler::{Boundary, FoundationSegment, Ramp, WinklerBeam, WinklerSpec};
 
     pub(crate) fn beam(n_el: usize) -> Box<dyn TrackModel> {
         let l = n_el as f64 * 0.5;
-        let spec = WinklerSpec { length: l, n_elements: n_el, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: l, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        let spec = WinklerSpec { length: l, n_elements: n_el, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: l, stiffness: 1e6, damping: 0.0, ramp: Ramp::Step }], boundary: Boundary::Clamped };
         Box::new(WinklerBeam::assemble(spec).unwrap())
     }
 

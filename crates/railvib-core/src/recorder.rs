@@ -362,12 +362,12 @@ impl<'a> Recorder<'a> {
 mod tests {
     use super::*;
     use crate::problem::{OutputPlan, SolverSettings, TrainMotion, Wheel};
-    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::winkler::{Boundary, FoundationSegment, Ramp, WinklerBeam, WinklerSpec};
     use crate::{ContactLaw, Dofs, Problem, Vehicles};
 
     #[test]
     fn events_minima_envelopes_and_decimation_from_a_scripted_run() {
-        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0, ramp: Ramp::Step }], boundary: Boundary::Clamped };
         let veh = Vehicles { block_sizes: vec![1], mass: vec![20.0], damping: vec![0.0], stiffness: vec![0.0] };
         let law = ContactLaw::Linear { stiffness: 1e7, damping: 0.0, static_load: 1e3, one_sided: true };
         let plan = OutputPlan { every: 2, sections: vec![1.0], field_every: 3, record_vehicles: true, envelopes: true };

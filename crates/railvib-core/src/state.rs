@@ -99,14 +99,14 @@ impl State {
 mod tests {
     use super::*;
     use crate::problem::{OutputPlan, SolverSettings, TrainMotion, Wheel};
-    use crate::winkler::{Boundary, FoundationSegment, WinklerBeam, WinklerSpec};
+    use crate::winkler::{Boundary, FoundationSegment, Ramp, WinklerBeam, WinklerSpec};
     use crate::{ContactLaw, Vehicles};
 
     #[test]
     fn initial_accelerations_satisfy_the_equations_of_motion() {
         // a loaded wheel standing on the track with the rail at rest: the rail is pushed by Q,
         // the wheel (displaced 1 mm into the contact) by -k g
-        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0 }], boundary: Boundary::Clamped };
+        let spec = WinklerSpec { length: 4.0, n_elements: 8, bending_stiffness: 1e5, mass_per_length: 50.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 4.0, stiffness: 1e6, damping: 0.0, ramp: Ramp::Step }], boundary: Boundary::Clamped };
         let beam = WinklerBeam::assemble(spec).unwrap();
         let veh = Vehicles { block_sizes: vec![1], mass: vec![20.0], damping: vec![0.0], stiffness: vec![0.0] };
         let law = ContactLaw::Linear { stiffness: 1e7, damping: 0.0, static_load: 1e3, one_sided: false };

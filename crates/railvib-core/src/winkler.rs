@@ -25,13 +25,45 @@ pub enum Boundary {
     Pinned,
 }
 
-/// Foundation stiffness and damping per unit length on `[start, end)` [m, N/m², N s/m²].
+/// How the foundation passes from the previous segment's values to a segment's: at once at
+/// its start, or over a ramp of `length` centred on its start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ramp {
+    Step,
+    Linear { length: f64 },
+    /// `(1 - cos(pi s)) / 2` over the ramp, `s` from 0 to 1.
+    Cosine { length: f64 },
+}
+
+impl Ramp {
+    fn length(&self) -> f64 {
+        match *self {
+            Ramp::Step => 0.0,
+            Ramp::Linear { length } | Ramp::Cosine { length } => length,
+        }
+    }
+
+    /// Weight of the new segment's value at `s` in [0, 1] along the ramp.
+    #[inline]
+    fn weight(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, 1.0);
+        match self {
+            Ramp::Step => (s > 0.0) as u8 as f64,
+            Ramp::Linear { .. } => s,
+            Ramp::Cosine { .. } => 0.5 * (1.0 - (std::f64::consts::PI * s).cos()),
+        }
+    }
+}
+
+/// Foundation stiffness and damping per unit length on `[start, end)` [m, N/m², N s/m²], and
+/// the ramp by which the foundation passes into it from the previous segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FoundationSegment {
     pub start: f64,
     pub end: f64,
     pub stiffness: f64,
     pub damping: f64,
+    pub ramp: Ramp,
 }
 
 /// What defines a Winkler track: the beam, its mesh, its foundation and its ends.
@@ -111,7 +143,59 @@ pub fn shape_integral(l: f64, a: f64, b: f64) -> [f64; 16] {
     out
 }
 
+/// `∫_a^b k(x) N^T N dx` and `∫_a^b c(x) N^T N dx` added to `kf`, `cf` (8-point Gauss–Legendre).
+fn weighted_shape_integral(l: f64, a: f64, b: f64, kc: impl Fn(f64) -> (f64, f64), kf: &mut [f64; 16], cf: &mut [f64; 16]) {
+    const X: [f64; 8] = [-0.960_289_856_497_536_2, -0.796_666_477_413_626_7, -0.525_532_409_916_329, -0.183_434_642_495_649_8, 0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_2];
+    const W: [f64; 8] = [0.101_228_536_290_376_3, 0.222_381_034_453_374_5, 0.313_706_645_877_887_3, 0.362_683_783_378_362, 0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
+    for q in 0..8 {
+        let x = a + (b - a) * 0.5 * (X[q] + 1.0);
+        let n = hermite(x / l, l).n;
+        let (k, c) = kc(x);
+        let w = 0.5 * W[q] * (b - a);
+        for i in 0..4 {
+            for j in 0..4 {
+                kf[i * 4 + j] += w * k * n[i] * n[j];
+                cf[i * 4 + j] += w * c * n[i] * n[j];
+            }
+        }
+    }
+}
+
 impl WinklerSpec {
+    /// Foundation stiffness and damping per unit length at `x` (ramps included).
+    pub fn foundation_at(&self, x: f64) -> (f64, f64) {
+        let f = &self.foundation;
+        let mut i = f.partition_point(|s| s.start <= x).max(1) - 1;
+        // inside the ramp into the next segment?
+        if i + 1 < f.len() {
+            let half = 0.5 * f[i + 1].ramp.length();
+            if x >= f[i + 1].start - half {
+                i += 1;
+            }
+        }
+        let seg = &f[i];
+        let half = 0.5 * seg.ramp.length();
+        if i > 0 && half > 0.0 && x < seg.start + half {
+            let w = seg.ramp.weight((x - (seg.start - half)) / (2.0 * half));
+            let prev = &f[i - 1];
+            return (prev.stiffness + w * (seg.stiffness - prev.stiffness), prev.damping + w * (seg.damping - prev.damping));
+        }
+        (seg.stiffness, seg.damping)
+    }
+
+    /// Where the foundation's formula changes: segment starts and the ends of every ramp.
+    fn breakpoints(&self) -> Vec<f64> {
+        let mut b = Vec::new();
+        for s in &self.foundation {
+            let half = 0.5 * s.ramp.length();
+            b.extend([s.start - half, s.start, s.start + half]);
+        }
+        b.push(self.length);
+        b.sort_by(f64::total_cmp);
+        b.dedup();
+        b
+    }
+
     pub fn validate(&self) -> Result<(), CoreError> {
         let bad = |name: &str, msg: String| Err(CoreError::input(name, msg));
         if !(self.length > 0.0 && self.length.is_finite()) {
@@ -137,7 +221,11 @@ impl WinklerSpec {
         let tol = 1e-9 * self.length;
         let mut expected = 0.0;
         for (i, s) in self.foundation.iter().enumerate() {
-            let ok = s.end > s.start && (s.start - expected).abs() <= tol && s.stiffness >= 0.0 && s.damping >= 0.0;
+            let ramp_ok = match s.ramp {
+                Ramp::Step => true,
+                _ => i > 0 && s.ramp.length() > 0.0 && 0.5 * s.ramp.length() <= (s.end - s.start) && 0.5 * s.ramp.length() <= self.foundation[i - 1].end - self.foundation[i - 1].start,
+            };
+            let ok = ramp_ok && s.end > s.start && (s.start - expected).abs() <= tol && s.stiffness >= 0.0 && s.damping >= 0.0;
             if !(ok && s.stiffness.is_finite() && s.damping.is_finite()) {
                 return bad(&format!("track.foundation[{i}]"), format!("{s:?}: segments must tile [0, length] in order with finite k, c >= 0"));
             }
@@ -180,26 +268,39 @@ impl WinklerBeam {
         let mu = spec.retardation_time;
         let mut foundation_k = Vec::with_capacity(n_el);
         let mut foundation_c = Vec::with_capacity(n_el);
-        let mut seg0 = 0;
+        let breaks = spec.breakpoints();
+        let mut b0 = 0;
         for e in 0..n_el {
             let (x0, x1) = (e as f64 * l, (e + 1) as f64 * l);
             let (mut kf, mut cf) = ([0.0; 16], [0.0; 16]);
-            while seg0 + 1 < spec.foundation.len() && spec.foundation[seg0].end <= x0 {
-                seg0 += 1;
+            // sub-intervals of the element on which the foundation has one formula
+            while b0 < breaks.len() && breaks[b0] <= x0 {
+                b0 += 1;
             }
-            for s in &spec.foundation[seg0..] {
-                if s.start >= x1 {
-                    break;
-                }
-                let (a, b) = (s.start.max(x0), s.end.min(x1));
+            let mut a = x0;
+            let mut bi = b0;
+            while a < x1 - 1e-12 * l {
+                let b = if bi < breaks.len() && breaks[bi] < x1 { breaks[bi] } else { x1 };
+                bi += 1;
                 if b <= a + 1e-12 * l {
                     continue;
                 }
-                let integral = if a <= x0 + 1e-12 * l && b >= x1 - 1e-12 * l { unit } else { shape_integral(l, a - x0, b - x0) };
-                for k in 0..16 {
-                    kf[k] += s.stiffness * integral[k];
-                    cf[k] += s.damping * integral[k];
+                let mid = 0.5 * (a + b);
+                let (k_mid, c_mid) = spec.foundation_at(mid);
+                let (k_a, c_a) = spec.foundation_at(a + 1e-9 * (b - a));
+                let (k_b, c_b) = spec.foundation_at(b - 1e-9 * (b - a));
+                if k_a == k_mid && k_b == k_mid && c_a == c_mid && c_b == c_mid {
+                    // constant: the exact integral of N^T N
+                    let integral = if a <= x0 + 1e-12 * l && b >= x1 - 1e-12 * l { unit } else { shape_integral(l, a - x0, b - x0) };
+                    for k in 0..16 {
+                        kf[k] += k_mid * integral[k];
+                        cf[k] += c_mid * integral[k];
+                    }
+                } else {
+                    // a ramp: 8-point Gauss on the sub-interval (exact for a linear ramp, 1e-12 for a cosine)
+                    weighted_shape_integral(l, a - x0, b - x0, |x| spec.foundation_at(x0 + x), &mut kf, &mut cf);
                 }
+                a = b;
             }
             let d = [node_dofs[e][0], node_dofs[e][1], node_dofs[e + 1][0], node_dofs[e + 1][1]];
             for a in 0..4 {
@@ -450,7 +551,7 @@ mod tests {
             bending_stiffness: 1.28e7,
             mass_per_length: 120.0,
             retardation_time: 1e-4,
-            foundation: vec![FoundationSegment { start: 0.0, end: n_el as f64 * 0.25, stiffness: k, damping: 1e5 }, FoundationSegment { start: n_el as f64 * 0.25, end: n_el as f64 * 0.5, stiffness: 2.0 * k, damping: 2e5 }],
+            foundation: vec![FoundationSegment { start: 0.0, end: n_el as f64 * 0.25, stiffness: k, damping: 1e5, ramp: Ramp::Step }, FoundationSegment { start: n_el as f64 * 0.25, end: n_el as f64 * 0.5, stiffness: 2.0 * k, damping: 2e5, ramp: Ramp::Step }],
             boundary,
         }
     }

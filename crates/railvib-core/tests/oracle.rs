@@ -20,7 +20,7 @@ fn tiny_problem(n_steps: usize) -> Problem {
         bending_stiffness: 1.0e5,
         mass_per_length: 50.0,
         retardation_time: 0.0,
-        foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e6, damping: 2.0e3 }],
+        foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e6, damping: 2.0e3, ramp: Ramp::Step }],
         boundary: Boundary::Clamped,
     };
     let track = WinklerBeam::assemble(spec).unwrap();
@@ -212,7 +212,7 @@ fn a_state_stepped_by_the_caller_equals_the_driver_and_restarts_exactly() {
 fn two_dof(n_steps: usize, dt_scale: f64) -> (Problem, f64, impl Fn(f64) -> [f64; 2]) {
     let (m1, m2, k1, k2) = (2.0, 1.0, 400.0, 300.0);
     // a soft, heavy track that the explicit scheme can step at these time steps
-    let spec = WinklerSpec { length: 2.0, n_elements: 4, bending_stiffness: 1.0e3, mass_per_length: 500.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e3, damping: 0.0 }], boundary: Boundary::Clamped };
+    let spec = WinklerSpec { length: 2.0, n_elements: 4, bending_stiffness: 1.0e3, mass_per_length: 500.0, retardation_time: 0.0, foundation: vec![FoundationSegment { start: 0.0, end: 2.0, stiffness: 1.0e3, damping: 0.0, ramp: Ramp::Step }], boundary: Boundary::Clamped };
     let vehicles = Vehicles { block_sizes: vec![2], mass: vec![m1, 0.0, 0.0, m2], damping: vec![0.0; 4], stiffness: vec![k1 + k2, -k2, -k2, k2] };
     let output = OutputPlan { every: 1, sections: vec![], field_every: 0, record_vehicles: true, envelopes: false };
     let p = Problem::new(Box::new(WinklerBeam::assemble(spec).unwrap()), vehicles, vec![], TrainMotion { speed: 0.0, lead_start: 0.0 }, output, SolverSettings::default(), n_steps).unwrap();

@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use railvib_core::track::TrackModel;
 use railvib_core::{
-    AlphaSet, Boundary, ContactLaw, CoreError, Excitation, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, PeriodicProfile, Problem, SampledProfile,
+    AlphaSet, Boundary, ContactLaw, CoreError, Excitation, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, PeriodicProfile, Problem, Ramp, SampledProfile,
     SolverSettings, TrainMotion, Vehicles, Wheel, WinklerBeam, WinklerSpec, Zhai,
 };
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -89,14 +89,26 @@ fn winkler_spec(d: &Bound<'_, PyDict>) -> PyResult<WinklerSpec> {
         "pinned" => Boundary::Pinned,
         other => return Err(InputError::new_err(format!("track.boundary: '{other}' (allowed: 'clamped', 'pinned')"))),
     };
-    let segments: Vec<[f64; 4]> = field(d, "track", "foundation")?;
+    let items: Vec<Bound<'_, PyDict>> = field(d, "track", "foundation")?;
+    let mut segments = Vec::with_capacity(items.len());
+    for (i, s) in items.iter().enumerate() {
+        let part = format!("track.foundation[{i}]");
+        let length: f64 = field(s, &part, "ramp_length")?;
+        let ramp = match field::<String>(s, &part, "ramp")?.as_str() {
+            "step" => Ramp::Step,
+            "linear" => Ramp::Linear { length },
+            "cosine" => Ramp::Cosine { length },
+            other => return Err(InputError::new_err(format!("{part}.ramp: '{other}' (allowed: 'step', 'linear', 'cosine')"))),
+        };
+        segments.push(FoundationSegment { start: field(s, &part, "start")?, end: field(s, &part, "end")?, stiffness: field(s, &part, "stiffness")?, damping: field(s, &part, "damping")?, ramp });
+    }
     Ok(WinklerSpec {
         length: field(d, "track", "length")?,
         n_elements: field(d, "track", "n_elements")?,
         bending_stiffness: field(d, "track", "bending_stiffness")?,
         mass_per_length: field(d, "track", "mass_per_length")?,
         retardation_time: field(d, "track", "retardation_time")?,
-        foundation: segments.iter().map(|s| FoundationSegment { start: s[0], end: s[1], stiffness: s[2], damping: s[3] }).collect(),
+        foundation: segments,
         boundary,
     })
 }
