@@ -191,6 +191,23 @@ def _check_axis_values(case: Case, axes: list[Axis], tries: int = 50) -> None:
                 raise error
 
 
+def _input_files_digest(case: Case) -> str:
+    """Digests of the files a case reads (measured profiles), so that a changed file is never
+    mistaken for a finished case on --resume."""
+    import hashlib
+
+    from .irregularity import MeasuredProfile
+
+    out = []
+    for k in case.track.irregularity:
+        if isinstance(k, MeasuredProfile):
+            try:
+                out.append(hashlib.sha256(open(k.file, "rb").read()).hexdigest())
+            except OSError:
+                out.append("unreadable")
+    return "\n".join(out)
+
+
 def _failed_metrics(n_w: int) -> dict[str, np.ndarray]:
     out = {name: np.full(n_w, np.nan) if name not in CASE_METRICS else np.array(np.nan) for name in METRIC_ATTRS}
     out["contact_loss_count"] = np.full(n_w, -1)
@@ -242,7 +259,7 @@ def run_sweep(
             result = (_failed_metrics(n_w), STATUS_FAILED, str(exc))
             key = None
         else:
-            key = case_key(c.to_toml(), window)
+            key = case_key(c.to_toml() + _input_files_digest(c), window)
             if cases_store is not None and resume and cases_store.has(key):
                 try:
                     result = cases_store.load(key)
