@@ -38,15 +38,19 @@ fn hermite_segment(p: [f64; 4], t: f64, h: f64) -> (f64, f64) {
     (v, d / h)
 }
 
+fn finite_samples(name: &str, values: &[f64]) -> Result<(), CoreError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(CoreError::input(name, format!("sample {i} is not finite"))),
+        None => Ok(()),
+    }
+}
+
 impl SampledProfile {
     pub fn validate(&self, name: &str) -> Result<(), CoreError> {
         if !(self.dx > 0.0 && self.dx.is_finite() && self.x0.is_finite()) || self.values.len() < 2 {
             return Err(CoreError::input(name, format!("needs a finite start, a spacing > 0 and at least 2 samples (got dx = {}, {} samples)", self.dx, self.values.len())));
         }
-        if let Some(i) = self.values.iter().position(|v| !v.is_finite()) {
-            return Err(CoreError::input(name, format!("sample {i} is not finite")));
-        }
-        Ok(())
+        finite_samples(name, &self.values)
     }
 
     /// `(r, dr/dx)` at `x`.
@@ -72,10 +76,7 @@ impl PeriodicProfile {
         if !(self.period > 0.0 && self.period.is_finite() && self.start.is_finite()) || self.values.len() < 4 {
             return Err(CoreError::input(name, format!("needs a period > 0 and at least 4 samples (got {}, {} samples)", self.period, self.values.len())));
         }
-        if let Some(i) = self.values.iter().position(|v| !v.is_finite()) {
-            return Err(CoreError::input(name, format!("sample {i} is not finite")));
-        }
-        Ok(())
+        finite_samples(name, &self.values)
     }
 
     /// `(r, dr/dx)` of the wheel at position `x`.
