@@ -61,19 +61,16 @@ class Case:
             out.append(f"the run has only {self.n_steps} time steps")
         if self.output.field_every > self.n_steps:
             out.append(f"output.field_every = {self.output.field_every} is larger than the run's {self.n_steps} time steps: only the whole-track state at t = 0 is recorded")
-        layout = self.train.layout()
-        x0 = self.train.start_position - layout.offsets
-        on = np.flatnonzero(x0 > 0.0)
+        on = np.flatnonzero(self.train.wheelset_positions(0.0) > 0.0)
         if len(on):
             out.append(
                 f"wheelset(s) {_ranges(on + 1)} start on the deformable track (x > 0 at t = 0): their loads are applied "
                 "suddenly there, an impact the track feels; start the train at x <= 0 (train.start_position)"
             )
-        x_end = x0 + self.train.speed * self.end_time
-        never = np.flatnonzero(x_end < 0.0)
+        never = np.flatnonzero(self.train.wheelset_positions(self.end_time) < 0.0)
         if len(never):
             out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
-        out.extend(self._element_passing_warnings(layout))
+        out.extend(self._element_passing_warnings())
         size = self.estimated_output_bytes()
         if size > 2e9:
             out.append(f"the result will be about {size / 1e9:.1f} GB; raise output.every, turn output.vehicles off or set output.field_every = 0 to make it smaller")
@@ -109,7 +106,7 @@ class Case:
             f = float(np.sqrt(np.float64(k_track) * k_contact / (k_track + k_contact) / (masses[j] + m / beta)) / (2 * np.pi))
         return f if 0 < f < math.inf else None
 
-    def _element_passing_warnings(self, layout) -> list[str]:
+    def _element_passing_warnings(self) -> list[str]:
         """The element-passing frequency v / l near the wheel-track resonance makes the
         discretized beam's stiffness variation under a node ripple the contact force by
         several per cent (an artefact a sweep reports as a peak)."""

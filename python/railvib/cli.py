@@ -221,9 +221,8 @@ def cmd_sweep(args) -> int:
     check_grid(case, axes, args.max_cases)
     _warn(case)
 
-    layout = case.train.layout()
-    reach = case.train.start_position - layout.offsets + case.train.speed * case.end_time
-    short = [j + 1 for j in range(layout.n_wheelsets) if reach[j] < window[0]]
+    reach = case.train.wheelset_positions(case.end_time)
+    short = [j + 1 for j in range(len(reach)) if reach[j] < window[0]]
     if short and "train.speed" not in {a.key for a in axes} and "solver.end_time" not in {a.key for a in axes}:
         print(f"railvib: warning: wheelset(s) {_ranges(short)} never reach the metrics window [{window[0]:g}, {window[1]:g}] m before the run ends (t = {case.end_time:g} s); their metrics will be NaN", file=sys.stderr)
     out = check_writable(args.out, not_same_as=[args.case])
@@ -233,8 +232,10 @@ def cmd_sweep(args) -> int:
 
     n_runs = grid_size(axes)
     workers = args.workers or os.cpu_count() or 1
+    from .store import CaseStore
+
     store = out.with_name(out.stem + ".cases")
-    resumed = len(list(store.glob("case-*.nc"))) if args.resume and store.is_dir() else 0
+    resumed = len(CaseStore(store).keys()) if args.resume and store.is_dir() else 0
     print(f"running {n_runs} cases on {min(workers, n_runs)} threads" + (f" ({resumed} finished cases in {store} are read back)" if resumed else ""), file=sys.stderr)
     bar = None
     if sys.stderr.isatty():

@@ -350,8 +350,7 @@ def rail_grid(case) -> tuple[float, float, float] | None:
     tr = case.track
     if not tr.irregularity and not tr.defects:
         return None
-    layout = case.train.layout()
-    x_lo = min(0.0, float(case.train.start_position - layout.offsets.max())) - 1.0
+    x_lo = min(0.0, float(case.train.wheelset_positions(0.0).min())) - 1.0
     x_hi = tr.length + 1.0
     for d in tr.defects:
         x_lo = min(x_lo, d.position - d.length - 1.0)
@@ -393,24 +392,17 @@ def sample_wheels(case) -> list | None:
     if not defects:
         return None
     layout = case.train.layout()
+    start = case.train.wheelset_positions(0.0)
     out: list = [None] * layout.n_wheelsets
-    for d in defects:
-        j = d.wheelset - 1
+    for j in sorted({d.wheelset - 1 for d in defects}):
+        on_wheel = [d for d in defects if d.wheelset - 1 == j]
         radius = float(layout.wheel_radii[j])
         period = 2 * math.pi * radius
-        n = max(64, int(math.ceil(period / min(d.shortest() / 40.0, 0.01))))
+        # one grid per wheel, fine enough for the shortest of its defects
+        n = max(64, int(math.ceil(period / min(min(d.shortest() for d in on_wheel) / 40.0, 0.01))))
         s = period * np.arange(n) / n
-        values = d.sample(s, radius)
-        if out[j] is None:
-            out[j] = {"period": period, "start": float(case.train.start_position - layout.offsets[j]), "values": values}
-        else:
-            if len(out[j]["values"]) != n:
-                s = period * np.arange(len(out[j]["values"])) / len(out[j]["values"])
-                values = d.sample(s, radius)
-            out[j]["values"] = out[j]["values"] + values
-    for j in range(len(out)):
-        if out[j] is not None:
-            out[j]["values"] = out[j]["values"].tolist()
+        values = sum(d.sample(s, radius) for d in on_wheel)
+        out[j] = {"period": period, "start": float(start[j]), "values": values.tolist()}
     return out
 
 

@@ -92,11 +92,12 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-def core_problem(case: Case, initial_state: InitialState | None = None) -> dict:
+def core_problem(case: Case, initial_state: InitialState | None = None, laws=None) -> dict:
     """The named structures the core takes for a case: track, vehicles, wheels, integrator,
-    output plan, solver, motion, number of steps and initial state."""
+    output plan, solver, motion, number of steps and initial state. ``laws`` is what
+    :func:`contact_laws` returns for the case, if the caller has it already."""
     layout = case.train.layout()
-    law_names, law_params, _, _ = contact_laws(case, layout)
+    law_names, law_params, _, _ = laws if laws is not None else contact_laws(case, layout)
     init = initial_state or InitialState()
     n_t = assemble_track(case.track).n_dof if any(v is not None for v in (init.track_displacement, init.track_velocity)) else 0
     return dict(
@@ -228,11 +229,12 @@ def simulate(case: Case, initial_state: InitialState | None = None, progress=Non
     for message in case.warnings():
         warnings.warn(message, RailvibWarning, stacklevel=2)
     layout = case.train.layout()
-    _, _, k_contact, d_contact = contact_laws(case, layout)
+    laws = contact_laws(case, layout)
+    _, _, k_contact, d_contact = laws
     n_steps = case.n_steps
     t0 = _time.perf_counter()
     try:
-        raw = _run_core(core_problem(case, initial_state), n_steps, progress)
+        raw = _run_core(core_problem(case, initial_state, laws), n_steps, progress)
     except _core.InterruptedError:
         raise KeyboardInterrupt from None
     except _core.DivergedError as exc:

@@ -78,6 +78,11 @@ class Train:
             if layout.dofs[d.wheelset - 1] < 0 or not np.isfinite(layout.wheel_radii[d.wheelset - 1]):
                 raise CaseError(p, d.wheelset, "is a prescribed moving load: it has no wheel to carry a defect")
 
+    def wheelset_positions(self, t: float = 0.0) -> np.ndarray:
+        """``s_j(t) = start_position + speed t - d_j`` of every wheelset [m] (the core has the same
+        formula for the time loop)."""
+        return self.start_position + self.speed * t - self.layout().offsets
+
     def layout(self) -> "TrainLayout":
         """Wheelset offsets, DOF indices and static loads of the whole train (computed once per
         train: trains are immutable)."""

@@ -79,6 +79,9 @@ struct Work {
     lu_work: Vec<f64>,
     j_lo: Vec<usize>,
     j_hi: Vec<usize>,
+    /// Half-bandwidth of this step's contact system, and the largest so far (rows are cleared
+    /// over the latter).
+    band: usize,
     fill_band: usize,
 
     f: Vec<f64>,
@@ -140,6 +143,7 @@ impl<'a> ImplicitStepper<'a> {
             lu_work: vec![0.0; m],
             j_lo: vec![0; m],
             j_hi: vec![0; m],
+            band: 0,
             fill_band: 0,
 
             f: vec![0.0; m],
@@ -240,6 +244,7 @@ impl<'a> ImplicitStepper<'a> {
             w.j_hi[i] = hi.max(self.block_hi[i]);
             band = band.max(i - w.j_lo[i]).max(w.j_hi[i] - i);
         }
+        w.band = band;
         w.fill_band = w.fill_band.max(band);
     }
 
@@ -300,7 +305,7 @@ impl<'a> ImplicitStepper<'a> {
         }
         let tol = p.solver.newton_tol * self.q_scale;
         let system = ContactSystem { m, j_lo: &w.j_lo, j_hi: &w.j_hi, gm: &w.gm, hm: &w.hm, g0: &w.g0, gd0: &w.gd0, coupled: &self.coupled, wheels: &p.wheels };
-        let band = w.j_lo.iter().zip(&w.j_hi).enumerate().map(|(i, (lo, hi))| (i - lo).max(hi - i)).max().unwrap_or(0);
+        let band = w.band;
         let mut iters = 0;
         let mut stalled = false;
         let mut res_max = system.newton(&w.f, w.fill_band, &mut w.res, &mut w.jac);

@@ -149,21 +149,6 @@ impl BlockDiag {
         }
     }
 
-    /// `y += A x + B z` (`B` of the same layout).
-    pub fn matvec2_add(&self, x: &[f64], other: &BlockDiag, z: &[f64], y: &mut [f64]) {
-        for b in 0..self.sizes.len() {
-            let (o, s, st) = (self.offsets[b], self.sizes[b], self.starts[b]);
-            for i in 0..s {
-                let (ra, rb) = (&self.data[st + i * s..st + (i + 1) * s], &other.data[st + i * s..st + (i + 1) * s]);
-                let mut acc = 0.0;
-                for k in 0..s {
-                    acc += ra[k] * x[o + k] + rb[k] * z[o + k];
-                }
-                y[o + i] += acc;
-            }
-        }
-    }
-
     /// `y += A x`.
     pub fn matvec_add(&self, x: &[f64], y: &mut [f64]) {
         for b in 0..self.sizes.len() {
