@@ -20,7 +20,7 @@ from .errors import CaseError, ConvergenceError, DivergenceError, OutputError, R
 from .result import Result
 from .settings import Output, Solver
 from .simulate import InitialState, simulate
-from .track import FoundationSegment, Rail, Track
+from .track import Absorbing, FoundationSegment, Rail, Track, Window
 from .train import Train
 from .vehicle import MovingLoad, MovingMass, TenDofVehicle
 
@@ -45,6 +45,8 @@ __all__ = [
     "Solver",
     "TenDofVehicle",
     "Track",
+    "Absorbing",
+    "Window",
     "Train",
     "case_from_toml",
     "example_case",

@@ -34,8 +34,19 @@ def core_track(track: Track) -> dict:
         "rail_theory": track.rail.theory,
         "shear_stiffness": float(track.rail.shear_stiffness),
         "rotary_inertia": float(track.rail.rotary_inertia),
-        "boundary": track.boundary,
+        "boundary": "clamped" if track.end_condition == "absorbing" else track.end_condition,
     }
+    if track.end_condition == "absorbing" or track.window is not None:
+        dashpot, retardation = track.layer_damping()
+        out["absorbing"] = {
+            "line_ends": track.end_condition == "absorbing",
+            "layer_cells": int(round(track.absorbing.length / track.cell_length)),
+            "dashpot": float(dashpot),
+            "retardation": float(retardation),
+        }
+    if track.window is not None:
+        w = track.window
+        out["window"] = {"ahead": float(w.ahead), "behind": float(w.behind), "slack": float(w.slack)}
     if track.model == "discrete":
         from .supports import core_supports
 
@@ -101,7 +112,8 @@ class TrackSystem:
 
     @property
     def node_positions(self) -> np.ndarray:
-        return np.arange(self.n_elements + 1) * self.element_length
+        """Positions of the mesh's nodes [m] (absorbing layers beyond the track's ends included)."""
+        return self.core.node_positions()
 
     @cached_property
     def dof_positions(self) -> np.ndarray:

@@ -83,10 +83,22 @@ def model_sentence(case) -> str:
     side = "one-sided" if case.contact.one_sided else "two-sided"
     track = ("An " if track.startswith("a E") else "A ") + track[2:]
     return (
-        f"{track}, {t.length:g} m long with rigid track beyond its {t.boundary} ends, crossed at {tr.speed:g} m/s "
+        f"{track}, {t.length:g} m long {_ends(t)}, crossed at {tr.speed:g} m/s "
         f"({3.6 * tr.speed:.0f} km/h) by {n_veh} vehicle(s) with {tr.layout().n_wheelsets} wheelsets on {side} "
         f"'{case.contact.law}' wheel-rail contact, integrated by '{case.solver.scheme}' at dt = {case.solver.time_step:g} s."
     )
+
+
+def _ends(t) -> str:
+    """How the model ends the track, in words."""
+    if t.end_condition == "absorbing":
+        ends = f"with absorbing ends ({t.absorbing.length:g} m graded damping layers beyond them)"
+    else:
+        ends = f"with rigid track beyond its {t.end_condition} ends"
+    if t.window is not None:
+        w = t.window
+        ends += f", modelled on a co-moving window from {w.behind:g} m behind the train to {w.ahead:g} m ahead of it"
+    return ends
 
 
 def _result_summary(ds, case) -> str:

@@ -240,7 +240,7 @@ class Result:
             fallback_steps=int(raw["fallback_steps"]),
             newton_max_iterations=int(raw["newton_max_iterations"]),
             n_steps=n_steps,
-            n_dof=raw["field_displacement"].shape[1] + layout.n_dof,
+            n_dof=int(raw["track_dofs_max"]) + layout.n_dof,
             solver_seconds=solver_seconds,
             **env,
         )
@@ -337,6 +337,8 @@ class Result:
         plausibility, ...) and what the results show (extremes at the track ends)."""
         out = list(self.case.warnings())
         length = self.case.track.length
+        if self.case.track.end_condition == "absorbing":
+            return out  # nothing reflects from absorbing ends
         for j, x in enumerate(self.min_contact_force_position):
             if min(abs(x), abs(x - length)) < 2.0 and self.min_contact_force[j] < 0.95 * self.static_load[j]:
                 out.append(

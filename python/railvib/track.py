@@ -91,6 +91,34 @@ class FoundationSegment:
     ramp_length: float = param(0.0, unit="m", doc="length of the ramp, centred on the segment's start", check=nonnegative)
 
 
+@dataclass(frozen=True)
+class Absorbing:
+    """The graded absorbing layers beyond absorbing track ends and at a co-moving window's
+    ends (an absorbing layer with increasing damping): over ``length`` the rail gets a dashpot
+    to ground and a Kelvin-Voigt retardation growing as the square of the depth into the layer,
+    up to ``dashpot`` and ``retardation`` at its outer end (clamped). Left out, they follow
+    from the track: ``dashpot = 0.8 m omega_0`` and ``retardation = 0.3 / omega_0``, with
+    ``omega_0 = sqrt(k / m)`` the cut-off frequency of the softest foundation along the line
+    (docs/choices.md: measured reflection below 1e-5 of the energy from 1.05 to 12 times the
+    cut-off frequency)."""
+
+    length: float = param(20.0, unit="m", doc="length of each absorbing layer", check=positive, plausible=(5.0, 200.0))
+    dashpot: float | None = param(None, unit="N s/m^2", doc="dashpot per unit length at the layer's outer end (default from the foundation)", check=nonnegative)
+    retardation: float | None = param(None, unit="s", doc="rail retardation time added at the layer's outer end (default from the foundation)", check=nonnegative, plausible=(0.0, 0.1))
+
+
+@dataclass(frozen=True)
+class Window:
+    """A co-moving window: only ``behind`` metres behind the last wheelset to ``ahead``
+    metres in front of the first are modelled, with absorbing layers at both ends (the
+    ``track.absorbing`` settings); the window moves forward by ``slack`` metres at a time,
+    its new elements read from the line definition at their positions."""
+
+    ahead: float = param(30.0, unit="m", doc="length of line modelled in front of the first wheelset", check=positive, plausible=(5.0, 1000.0))
+    behind: float = param(30.0, unit="m", doc="length of line modelled behind the last wheelset", check=positive, plausible=(5.0, 1000.0))
+    slack: float = param(20.0, unit="m", doc="how far the window moves at a time (it is re-assembled once per move)", check=positive, plausible=(1.0, 1000.0))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Track:
     """The deformable track section ``[0, length]`` and its beam finite-element mesh."""
@@ -101,7 +129,10 @@ class Track:
     rail: Rail = param(doc="rail properties")
     foundation: tuple[FoundationSegment, ...] = param((), doc="Winkler foundation segments covering [0, length] in order (winkler model)")
     supports: Supports | None = param(None, doc="discrete supports (discrete model; railvib.supports)")
-    boundary: str = param("clamped", doc="beam end conditions: clamped (w = w' = 0) or pinned (w = 0)", check=one_of("clamped", "pinned"))
+    boundary: str = param("clamped", doc="beam end conditions: clamped (w = w' = 0) or pinned (w = 0); the older name of track.ends", check=one_of("clamped", "pinned"))
+    ends: str | None = param(None, doc="track end conditions: clamped, pinned, or absorbing (the line continues into graded absorbing layers, track.absorbing; nothing reflects from the ends); left out: track.boundary", check=one_of("clamped", "pinned", "absorbing"))
+    absorbing: Absorbing = param(Absorbing(), doc="the absorbing layers (absorbing ends, the window's ends)")
+    window: Window | None = param(None, doc="a co-moving window: only the line near the train is modelled (cost independent of the line length)")
     irregularity: tuple[Irregularity, ...] = param((), doc="vertical rail irregularity: one kind-tagged table or an array of them, summed (railvib.irregularity)")
     defects: tuple[Defect, ...] = param((), doc="local rail defects: dipped joints, joint steps, squats (railvib.irregularity)")
     irregularity_taper: float = param(2.0, unit="m", doc="the irregularity starts at the leading wheelset's position at t = 0 and grows over this length", check=positive)
@@ -125,6 +156,23 @@ class Track:
     @property
     def n_elements(self) -> int:
         return int(round(self.length / self.element_length))
+
+    @property
+    def end_condition(self) -> str:
+        """clamped, pinned or absorbing: ``ends``, or the older ``boundary`` when it is left out."""
+        return self.ends if self.ends is not None else self.boundary
+
+    @property
+    def cell_length(self) -> float:
+        """The unit the core meshes parts of the line in: an element, or a support spacing."""
+        return self.supports.spacing if self.model == "discrete" else self.element_length
+
+    def layer_damping(self) -> tuple[float, float]:
+        """The absorbing layers' dashpot [N s/m^2] and retardation [s] at their outer ends."""
+        k = min(s.stiffness for s in self.equivalent_foundation)
+        w0 = float(np.sqrt(max(k, 1.0) / self.mass_per_length))
+        a = self.absorbing
+        return (0.8 * self.mass_per_length * w0 if a.dashpot is None else a.dashpot, 0.3 / w0 if a.retardation is None else a.retardation)
 
     def with_foundation(self, *segments: FoundationSegment) -> "Track":
         """A copy of this track with other foundation segments."""
@@ -177,6 +225,13 @@ class Track:
                 k.validate(f"{path}.irregularity[{i}]")
             if isinstance(k, MeasuredProfile):
                 k._data(f"{path}.irregularity[{i}]")
+        if self.ends is not None and self.boundary != "clamped" and self.ends != self.boundary:
+            raise CaseError(f"{path}.boundary", self.boundary, f"contradicts track.ends = '{self.ends}'; give track.ends only (track.boundary is its older name)")
+        layers = self.end_condition == "absorbing" or self.window is not None
+        if layers and self.absorbing.length < 2 * self.cell_length - 1e-9:
+            raise CaseError(f"{path}.absorbing.length", self.absorbing.length, f"must span at least two cells of {self.cell_length:g} m (the mesh's elements, or a discrete track's support spacings)")
+        if self.window is not None and self.window.slack < self.cell_length - 1e-9:
+            raise CaseError(f"{path}.window.slack", self.window.slack, f"must be at least one cell ({self.cell_length:g} m: an element, or a discrete track's support spacing)")
         if self.model == "discrete":
             return
         check_tiling(self.foundation, self.length, f"{path}.foundation")
@@ -233,4 +288,4 @@ def critical_speed(track: Track, x: float = 0.0) -> float:
         return float(np.sqrt(2.0) * (k * np.float64(track.bending_stiffness)) ** 0.25 / np.sqrt(np.float64(track.mass_per_length)))
 
 
-__all__ = ["Rail", "FoundationSegment", "Track", "critical_speed"]
+__all__ = ["Absorbing", "Rail", "FoundationSegment", "Track", "Window", "critical_speed"]

@@ -13,8 +13,9 @@
 //! contact is one-sided: it is left out of the matrices and solved with the wheel contacts.
 
 use crate::banded::SymBand;
-use crate::rail::{MomentRow, RailBeam, RailMesh};
-use crate::track::{PointLoad, RailPoint, Support, TrackModel, TrackMotion};
+use crate::absorbing::MeshPart;
+use crate::rail::{weighted_shape_integral, MomentRow, RailBeam, RailMesh};
+use crate::track::{DofKey, LineMap, PointLoad, RailPoint, Support, TrackModel, TrackMotion};
 use crate::winkler::{Boundary, MAX_ELEMENTS};
 use crate::CoreError;
 
@@ -105,6 +106,8 @@ impl DiscreteSpec {
 #[derive(Clone, Debug)]
 pub struct DiscreteTrack {
     pub spec: DiscreteSpec,
+    /// The part of the line meshed (the whole line unless windowed or with absorbing ends).
+    pub part: MeshPart,
     pub mesh: RailMesh,
     pub mass: SymBand,
     pub damping: SymBand,
@@ -112,6 +115,8 @@ pub struct DiscreteTrack {
     supports: Vec<Support>,
     hanging: Vec<usize>,
     dof_pos: Vec<f64>,
+    /// An absorbing layer's damping matrix of every rail element (empty without layers).
+    layer_c: Vec<[f64; 16]>,
     /// Moment recovery of every node: coefficients of `u`, `v`, `a` over its element's DOFs.
     moment_rows: Vec<MomentRow>,
 }
@@ -147,20 +152,46 @@ impl Assembly {
 }
 
 impl DiscreteTrack {
+    /// Assemble the whole line.
     pub fn assemble(spec: DiscreteSpec) -> Result<Self, CoreError> {
+        let cells = spec.n_supports();
+        Self::assemble_part(spec, MeshPart::whole(cells))
+    }
+
+    /// The layers of the line's support `g` (a support beyond the line's ends, in an
+    /// absorbing layer, has the end support's layers, bonded).
+    fn line_support(spec: &DiscreteSpec, g: i64) -> SupportLayers {
+        let n = spec.supports.len() as i64;
+        let s = spec.supports[g.clamp(0, n - 1) as usize];
+        if (0..n).contains(&g) {
+            s
+        } else {
+            SupportLayers { gap: 0.0, ..s }
+        }
+    }
+
+    /// Assemble one part of the line (cells = support spacings): a co-moving window, or the
+    /// line with absorbing layers beyond its ends.
+    pub fn assemble_part(spec: DiscreteSpec, part: MeshPart) -> Result<Self, CoreError> {
         spec.validate()?;
-        let n_sup = spec.n_supports();
+        part.validate(2)?;
+        let n_sup = part.count;
         let per = spec.elements_per_spacing;
+        if n_sup.saturating_mul(per) > MAX_ELEMENTS {
+            return Err(CoreError::input("track.supports.elements_per_spacing", format!("the mesh has more than {MAX_ELEMENTS} rail elements")));
+        }
         let n_el = n_sup * per;
         let l = spec.spacing / per as f64;
+        let origin = part.first as f64 * spec.spacing;
+        let layers: Vec<SupportLayers> = (0..n_sup).map(|i| Self::line_support(&spec, part.first + i as i64)).collect();
         let n_nodes = n_el + 1;
-        let with_ballast = spec.supports[0].ballast_mass > 0.0;
+        let with_ballast = layers[0].ballast_mass > 0.0;
         let mut node_dofs = vec![[-1i64; 2]; n_nodes];
         let mut sleeper = vec![0usize; n_sup];
         let mut ballast = vec![None; n_sup];
         let mut dof_pos = Vec::new();
         for (k, d) in node_dofs.iter_mut().enumerate() {
-            let x = k as f64 * l;
+            let x = origin + k as f64 * l;
             let end = k == 0 || k == n_nodes - 1;
             if !end {
                 d[0] = dof_pos.len() as i64;
@@ -181,7 +212,7 @@ impl DiscreteTrack {
             }
         }
         let n = dof_pos.len();
-        let mesh = RailMesh { element: spec.rail.element(l), n_elements: n_el, node_dofs };
+        let mesh = RailMesh { element: spec.rail.element(l), n_elements: n_el, origin, node_dofs };
         // half-bandwidth: rail elements, pads and ballast, and the ballast shear links
         let mut p = 0usize;
         for e in 0..n_el {
@@ -190,7 +221,7 @@ impl DiscreteTrack {
                 p = p.max((hi - lo) as usize);
             }
         }
-        let shear = spec.supports.iter().any(|s| s.shear_stiffness > 0.0 || s.shear_damping > 0.0);
+        let shear = layers.iter().any(|s| s.shear_stiffness > 0.0 || s.shear_damping > 0.0);
         for i in 0..n_sup {
             let rail = mesh.node_dofs[i * per + per / 2][0] as usize;
             p = p.max(sleeper[i] - rail);
@@ -204,6 +235,18 @@ impl DiscreteTrack {
         let mut asm = Assembly { p, k: SymBand::zeros(n, p), c: SymBand::zeros(n, p), m: SymBand::zeros(n, p) };
         let (ke, me) = (mesh.element.stiffness(), mesh.element.mass());
         let mu = spec.rail.retardation_time;
+        // an absorbing layer's damping of each rail element (empty without layers)
+        let mut layer_c = Vec::new();
+        if part.has_layers() {
+            let h = spec.spacing;
+            for e in 0..n_el {
+                let (x0, x1) = (e as f64 * l, (e + 1) as f64 * l);
+                let (mut unused, mut c) = ([0.0; 16], [0.0; 16]);
+                weighted_shape_integral(&mesh.element, 0.0, l, |x| (0.0, part.dashpot_at(x0 + x, h)), &mut unused, &mut c);
+                let mu_layer = part.retardation_of(x0, x1, h);
+                layer_c.push(std::array::from_fn(|k| c[k] + mu_layer * ke[k]));
+            }
+        }
         for e in 0..n_el {
             let d = mesh.element_dofs(e);
             for a in 0..4 {
@@ -212,15 +255,16 @@ impl DiscreteTrack {
                         continue;
                     }
                     let (i, j) = (d[a] as usize, d[b] as usize);
+                    let extra = layer_c.get(e).map_or(0.0, |c: &[f64; 16]| c[a * 4 + b]);
                     Assembly::add(&mut asm.k, p, i, j, ke[a * 4 + b]);
-                    Assembly::add(&mut asm.c, p, i, j, mu * ke[a * 4 + b]);
+                    Assembly::add(&mut asm.c, p, i, j, mu * ke[a * 4 + b] + extra);
                     Assembly::add(&mut asm.m, p, i, j, me[a * 4 + b]);
                 }
             }
         }
         let mut supports = Vec::with_capacity(n_sup);
         let mut hanging = Vec::new();
-        for (i, s) in spec.supports.iter().enumerate() {
+        for (i, s) in layers.iter().enumerate() {
             let node = i * per + per / 2;
             let rail = mesh.node_dofs[node][0] as usize;
             asm.link(rail, Some(sleeper[i]), s.pad_stiffness, s.pad_damping);
@@ -234,7 +278,7 @@ impl DiscreteTrack {
                 Assembly::add(&mut asm.m, p, b, b, s.ballast_mass);
                 asm.link(b, None, s.subgrade_stiffness, s.subgrade_damping);
                 if i + 1 < n_sup {
-                    let next = &spec.supports[i + 1];
+                    let next = &layers[i + 1];
                     let (kw, cw) = (0.5 * (s.shear_stiffness + next.shear_stiffness), 0.5 * (s.shear_damping + next.shear_damping));
                     if kw > 0.0 || cw > 0.0 {
                         asm.link(b, ballast[i + 1], kw, cw);
@@ -242,7 +286,7 @@ impl DiscreteTrack {
                 }
             }
             supports.push(Support {
-                x: node as f64 * l,
+                x: origin + node as f64 * l,
                 rail,
                 sleeper: sleeper[i],
                 ballast: ballast[i],
@@ -253,21 +297,24 @@ impl DiscreteTrack {
                 gap: s.gap,
             });
         }
-        let mut t = DiscreteTrack { spec, mesh, mass: asm.m, damping: asm.c, stiffness: asm.k, supports, hanging, dof_pos, moment_rows: Vec::new() };
+        let mut t = DiscreteTrack { spec, part, mesh, mass: asm.m, damping: asm.c, stiffness: asm.k, supports, hanging, dof_pos, layer_c, moment_rows: Vec::new() };
         t.moment_rows = (0..n_nodes).map(|node| t.moment_row(node)).collect();
         Ok(t)
     }
 
-    /// The rail element matrices `K_e`, `C_e = mu K_e`, `M_e` (the same for every element).
-    pub fn element_matrices(&self) -> [[f64; 16]; 3] {
+    /// The rail element matrices `K_e`, `C_e = mu K_e` (plus an absorbing layer's damping),
+    /// `M_e` of element `e`.
+    pub fn element_matrices(&self, e: usize) -> [[f64; 16]; 3] {
         let k = self.mesh.element.stiffness();
         let mu = self.spec.rail.retardation_time;
-        [k, k.map(|x| mu * x), self.mesh.element.mass()]
+        let extra = self.layer_c.get(e).copied().unwrap_or([0.0; 16]);
+        [k, std::array::from_fn(|i| mu * k[i] + extra[i]), self.mesh.element.mass()]
     }
 
     /// Node `node`'s moment-recovery row (the rail element alone: the supports act at nodes).
     fn moment_row(&self, node: usize) -> MomentRow {
-        self.mesh.moment_row(node, &self.element_matrices())
+        let (e, _, _) = self.mesh.moment_side(node);
+        self.mesh.moment_row(node, &self.element_matrices(e))
     }
 }
 
@@ -291,10 +338,28 @@ impl TrackModel for DiscreteTrack {
         self.mesh.rail_point(x)
     }
     fn extent(&self) -> (f64, f64) {
-        (0.0, self.spec.length)
+        (self.mesh.origin, self.mesh.origin + self.part.count as f64 * self.spec.spacing)
     }
     fn node_positions(&self) -> Vec<f64> {
         self.mesh.node_positions()
+    }
+    fn line(&self) -> LineMap {
+        let per = self.spec.elements_per_spacing;
+        let n = self.spec.n_supports();
+        LineMap { node_offset: self.part.first * per as i64, line_nodes: n * per + 1, node_spacing: self.mesh.element.l, support_offset: self.part.first, line_supports: n, support_spacing: self.spec.spacing }
+    }
+    fn dof_keys(&self) -> Vec<DofKey> {
+        let mut keys = vec![(0, 0); self.n_dof()];
+        self.mesh.rail_dof_keys(&mut keys);
+        let (per, g0) = (self.spec.elements_per_spacing as i64, self.mesh.node_offset());
+        for (i, s) in self.supports.iter().enumerate() {
+            let node = g0 + i as i64 * per + per / 2;
+            keys[s.sleeper] = (node, 2);
+            if let Some(b) = s.ballast {
+                keys[b] = (node, 3);
+            }
+        }
+        keys
     }
     fn nodal_displacements(&self, u: &[f64], out: &mut [f64]) {
         self.mesh.nodal_displacements(u, out)

@@ -47,6 +47,7 @@ macro_rules! simd_kernel {
 }
 
 // numerics
+pub mod absorbing;
 pub mod banded;
 pub mod dense;
 pub mod kernels;
@@ -68,6 +69,7 @@ pub mod stepper;
 pub mod track;
 pub mod vehicles;
 pub mod winkler;
+pub mod window;
 pub mod zhai;
 
 pub use contact::ContactLaw;

@@ -131,13 +131,13 @@ impl Problem {
         if o.every == 0 {
             return Err(CoreError::input("output.every", "must be at least 1".into()));
         }
-        let (x0, x1) = t.extent();
+        let (x0, x1) = t.line().extent();
         for (name, xs) in [("output.sections", &o.sections), ("output.fatigue_sections", &o.fatigue_sections)] {
             if let Some(&x) = xs.iter().find(|&&x| !(x >= x0 && x <= x1)) {
                 return Err(CoreError::input(name, format!("section {x} m is outside the track [{x0}, {x1}] m")));
             }
         }
-        let n_sup = t.supports().len();
+        let n_sup = t.line().line_supports;
         if let Some(&i) = o.supports.iter().find(|&&i| i >= n_sup) {
             return Err(CoreError::input("output.supports", format!("support {i} does not exist (the track has {n_sup} supports)")));
         }

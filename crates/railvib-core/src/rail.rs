@@ -172,12 +172,33 @@ impl RailElement {
     }
 }
 
-/// A uniform mesh of rail elements over `[0, n_elements l]` and its node-to-DOF map: the part
-/// of a track model that says where a wheel acts on the rail.
+/// `∫_a^b k(x) N^T N dx` and `∫_a^b c(x) N^T N dx` added to `kf`, `cf` (8-point Gauss–Legendre).
+pub fn weighted_shape_integral(el: &RailElement, a: f64, b: f64, kc: impl Fn(f64) -> (f64, f64), kf: &mut [f64; 16], cf: &mut [f64; 16]) {
+    const X: [f64; 8] = [-0.960_289_856_497_536_2, -0.796_666_477_413_626_7, -0.525_532_409_916_329, -0.183_434_642_495_649_8, 0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_2];
+    const W: [f64; 8] = [0.101_228_536_290_376_3, 0.222_381_034_453_374_5, 0.313_706_645_877_887_3, 0.362_683_783_378_362, 0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
+    for q in 0..8 {
+        let x = a + (b - a) * 0.5 * (X[q] + 1.0);
+        let n = el.shape(x / el.l).n;
+        let (k, c) = kc(x);
+        let w = 0.5 * W[q] * (b - a);
+        for i in 0..4 {
+            for j in 0..4 {
+                kf[i * 4 + j] += w * k * n[i] * n[j];
+                cf[i * 4 + j] += w * c * n[i] * n[j];
+            }
+        }
+    }
+}
+
+/// A uniform mesh of rail elements over `[origin, origin + n_elements l]` and its node-to-DOF
+/// map: the part of a track model that says where a wheel acts on the rail. Positions are the
+/// line's: `origin` is where the mesh's first node lies on it (negative in an absorbing layer
+/// before the line's start, or anywhere along it for a co-moving window).
 #[derive(Clone, Debug)]
 pub struct RailMesh {
     pub element: RailElement,
     pub n_elements: usize,
+    pub origin: f64,
     /// `[w, ψ]` free-DOF index of every node, -1 where constrained.
     pub node_dofs: Vec<[i64; 2]>,
 }
@@ -196,7 +217,7 @@ impl RailMesh {
 
     #[inline]
     pub fn locate(&self, x: f64) -> Option<(usize, f64)> {
-        locate(x, self.element.l, self.n_elements)
+        locate(x - self.origin, self.element.l, self.n_elements)
     }
 
     #[inline]
@@ -221,7 +242,24 @@ impl RailMesh {
     }
 
     pub fn node_positions(&self) -> Vec<f64> {
-        (0..=self.n_elements).map(|i| i as f64 * self.element.l).collect()
+        (0..=self.n_elements).map(|i| self.origin + i as f64 * self.element.l).collect()
+    }
+
+    /// The line node of the mesh's first node.
+    pub fn node_offset(&self) -> i64 {
+        (self.origin / self.element.l).round() as i64
+    }
+
+    /// The keys of the rail DOFs (`(line node, 0 | 1)`), written into `keys[dof]`.
+    pub fn rail_dof_keys(&self, keys: &mut [crate::track::DofKey]) {
+        let g0 = self.node_offset();
+        for (k, d) in self.node_dofs.iter().enumerate() {
+            for (slot, &dof) in d.iter().enumerate() {
+                if dof >= 0 {
+                    keys[dof as usize] = (g0 + k as i64, slot as u8);
+                }
+            }
+        }
     }
 
     pub fn nodal_displacements(&self, u: &[f64], out: &mut [f64]) {
@@ -231,7 +269,7 @@ impl RailMesh {
     }
 
     pub fn node_at(&self, x: f64) -> Option<usize> {
-        let r = x / self.element.l;
+        let r = (x - self.origin) / self.element.l;
         let k = r.round();
         ((r - k).abs() < 1e-9 && k >= 0.0 && k as usize <= self.n_elements).then_some(k as usize)
     }

@@ -7,7 +7,7 @@
 
 use crate::problem::Problem;
 use crate::state::State;
-use crate::track::{PointLoad, RailPoint, TrackMotion};
+use crate::track::{LineMap, PointLoad, RailPoint, TrackMotion};
 
 /// One output array, row-major over `shape`.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,6 +37,10 @@ pub struct RunStats {
     /// Newton iterations summed over all steps, and the most in one step.
     pub newton_iterations: usize,
     pub newton_max_iterations: usize,
+    /// The most track DOFs the model had at once (a co-moving window's), and how many times
+    /// the window moved.
+    pub track_dofs_max: usize,
+    pub window_shifts: usize,
 }
 
 /// Everything a run returns.
@@ -71,9 +75,23 @@ impl Envelope {
         Envelope { max: vec![f64::NEG_INFINITY; n], max_time: vec![0.0; n], min: vec![f64::INFINITY; n], min_time: vec![0.0; n] }
     }
 
+    /// Update the entries `g0..` with `values`.
     #[inline]
-    fn update(&mut self, values: &[f64], t: f64) {
-        envelope_update(values, t, &mut self.max, &mut self.max_time, &mut self.min, &mut self.min_time);
+    fn update(&mut self, values: &[f64], g0: usize, t: f64) {
+        let g = g0..g0 + values.len();
+        envelope_update(values, t, &mut self.max[g.clone()], &mut self.max_time[g.clone()], &mut self.min[g.clone()], &mut self.min_time[g]);
+    }
+
+    /// The envelopes; entries never observed (outside every window of the run, where the
+    /// model holds the track at rest) are 0 at t = 0.
+    fn into_arrays(self) -> [Vec<f64>; 4] {
+        let (mut max, mut min) = (self.max, self.min);
+        for (a, b) in max.iter_mut().zip(min.iter_mut()) {
+            if *a == f64::NEG_INFINITY {
+                (*a, *b) = (0.0, 0.0);
+            }
+        }
+        [max, self.max_time, min, self.min_time]
     }
 }
 
@@ -95,10 +113,14 @@ simd_kernel! {
     }
 }
 
-pub struct Recorder<'a> {
-    problem: &'a Problem,
+/// The recorder keeps its arrays over the line (its nodes and supports), whatever part of it
+/// the track model meshes: a co-moving window's model changes during a run
+/// ([`Recorder::retarget`]), the recorded arrays do not.
+pub struct Recorder {
     n_rec: usize,
     n_fields: usize,
+    /// Where the current model sits on the line, and its number of nodes.
+    line: LineMap,
     n_nodes: usize,
     n_vr: usize,
     h: Vec<(&'static str, usize, Vec<f64>)>,
@@ -114,7 +136,8 @@ pub struct Recorder<'a> {
     displacement: Option<Envelope>,
     moment: Option<Envelope>,
     /// Discrete supports: this step's pad force, ballast force, sleeper displacement and
-    /// acceleration at every support, their envelopes, and the hanging sleepers' contacts.
+    /// acceleration at every support of the model, their envelopes over the line's supports,
+    /// and the hanging sleepers' contacts (by line support).
     support_values: [Vec<f64>; 4],
     support_envelopes: Option<[Envelope; 4]>,
     gap_closed: Vec<bool>,
@@ -162,8 +185,8 @@ const FIELD_V: usize = 24;
 const FIELD_M: usize = 25;
 const FIELD_W: usize = 26;
 
-impl<'a> Recorder<'a> {
-    pub fn new(problem: &'a Problem) -> Self {
+impl Recorder {
+    pub fn new(problem: &Problem) -> Self {
         let plan = &problem.output;
         let n_steps = problem.n_steps;
         let n_rec = n_steps / plan.every + 1;
@@ -172,10 +195,10 @@ impl<'a> Recorder<'a> {
         let n_s = plan.sections.len();
         let n_vr = if plan.record_vehicles { problem.vehicles.n_dof() } else { 0 };
         let n_t = problem.track.n_dof();
-        let n_nodes = problem.track.node_positions().len();
+        let line = problem.track.line();
+        let n_line = line.line_nodes;
         let n_rs = plan.supports.len();
-        let n_sup = problem.track.supports().len();
-        let n_hang = problem.track.hanging().len();
+        let n_sup = line.line_supports;
         let per_record = [
             ("time", 1),
             ("contact_force", n_w),
@@ -200,34 +223,34 @@ impl<'a> Recorder<'a> {
             ("support_sleeper_acceleration", n_rs),
             ("support_gap_closed", n_rs),
         ];
-        let per_field = [("field_time", 1), ("field_displacement", n_t), ("field_velocity", n_t), ("field_moment", n_nodes), ("field_node_displacement", n_nodes)];
+        let per_field = [("field_time", 1), ("field_displacement", n_t), ("field_velocity", n_t), ("field_moment", n_line), ("field_node_displacement", n_line)];
         let mut h: Vec<(&'static str, usize, Vec<f64>)> = per_record.iter().map(|&(n, w)| (n, w, vec![0.0; n_rec * w])).collect();
         h.extend(per_field.iter().map(|&(n, w)| (n, w, vec![0.0; n_fields * w])));
         let env = plan.envelopes;
-        Recorder {
-            problem,
+        let mut rec = Recorder {
             n_rec,
             n_fields,
-            n_nodes,
+            line,
+            n_nodes: 0,
             n_vr,
             h,
             points: vec![RailPoint::default(); n_w],
-            section_points: plan.sections.iter().map(|&x| problem.track.rail_point(x)).collect(),
-            section_nodes: plan.sections.iter().map(|&x| problem.track.node_at(x)).collect(),
+            section_points: Vec::new(),
+            section_nodes: Vec::new(),
             moments_fresh: false,
             loads: Vec::with_capacity(n_w),
-            nodal: vec![0.0; n_nodes],
+            nodal: Vec::new(),
             work: Vec::new(),
-            displacement: env.then(|| Envelope::new(n_nodes)),
-            moment: env.then(|| Envelope::new(n_nodes)),
-            support_values: std::array::from_fn(|_| vec![0.0; n_sup]),
+            displacement: env.then(|| Envelope::new(n_line)),
+            moment: env.then(|| Envelope::new(n_line)),
+            support_values: std::array::from_fn(|_| Vec::new()),
             support_envelopes: (env && n_sup > 0).then(|| std::array::from_fn(|_| Envelope::new(n_sup))),
-            gap_closed: vec![false; n_hang],
-            gap_close_time: vec![0.0; n_hang],
+            gap_closed: vec![false; n_sup],
+            gap_close_time: vec![0.0; n_sup],
             gap_closures: vec![0.0; n_sup],
             gap_events: Vec::new(),
             fatigue: Vec::with_capacity((n_steps + 1) * plan.fatigue_sections.len()),
-            fatigue_nodes: plan.fatigue_sections.iter().map(|&x| problem.track.node_at(x)).collect(),
+            fatigue_nodes: Vec::new(),
             min_force: problem.wheels.iter().map(|w| w.static_load).collect(),
             min_force_time: vec![0.0; n_w],
             min_force_position: (0..n_w).map(|j| problem.wheel_position(j, 0.0)).collect(),
@@ -235,12 +258,29 @@ impl<'a> Recorder<'a> {
             loss_start: vec![(0.0, 0.0); n_w],
             events: Vec::new(),
             stats: RunStats::default(),
+        };
+        rec.retarget(problem);
+        rec
+    }
+
+    /// Point the recorder at the problem's current track model (after a window's shift): the
+    /// sections' rail points and nodes, and the model's nodes and supports on the line.
+    pub fn retarget(&mut self, p: &Problem) {
+        let t = p.track.as_ref();
+        self.line = t.line();
+        self.n_nodes = t.node_positions().len();
+        self.nodal.resize(self.n_nodes, 0.0);
+        self.section_points = p.output.sections.iter().map(|&x| t.rail_point(x)).collect();
+        self.section_nodes = p.output.sections.iter().map(|&x| t.node_at(x)).collect();
+        self.fatigue_nodes = p.output.fatigue_sections.iter().map(|&x| t.node_at(x)).collect();
+        for v in &mut self.support_values {
+            v.clear();
+            v.resize(t.supports().len(), 0.0);
         }
     }
 
     /// Observe the state after a step (and the initial state, step 0).
-    pub fn observe(&mut self, s: &State) {
-        let p = self.problem;
+    pub fn observe(&mut self, p: &Problem, s: &State) {
         let t = s.time;
         self.stats.steps = s.step;
         // minima and contact-loss events at every step
@@ -263,16 +303,21 @@ impl<'a> Recorder<'a> {
             }
         }
         // hanging sleepers: each closing of the sleeper-ballast contact to its opening
-        let hanging = if self.gap_closed.is_empty() { &[][..] } else { p.track.hanging() };
-        for (k, &i) in hanging.iter().enumerate() {
-            let closed = s.support_force[k] > 0.0;
-            if closed && !self.gap_closed[k] {
-                self.gap_close_time[k] = t;
-                self.gap_closures[i] += 1.0;
-            } else if !closed && self.gap_closed[k] {
-                self.gap_events.push((i, self.gap_close_time[k], t, true));
+        let sup_offset = self.line.support_offset;
+        for (k, &i) in p.track.hanging().iter().enumerate() {
+            let g = i as i64 + sup_offset;
+            if !(0..self.gap_closed.len() as i64).contains(&g) {
+                continue;
             }
-            self.gap_closed[k] = closed;
+            let g = g as usize;
+            let closed = s.support_force[k] > 0.0;
+            if closed && !self.gap_closed[g] {
+                self.gap_close_time[g] = t;
+                self.gap_closures[g] += 1.0;
+            } else if !closed && self.gap_closed[g] {
+                self.gap_events.push((g, self.gap_close_time[g], t, true));
+            }
+            self.gap_closed[g] = closed;
         }
         let record = s.step.is_multiple_of(p.output.every) && s.step / p.output.every < self.n_rec;
         if !self.support_values[0].is_empty() && (record || self.support_envelopes.is_some()) {
@@ -285,8 +330,9 @@ impl<'a> Recorder<'a> {
                 sa[i] = s.track.a[sup.sleeper];
             }
             if let Some(envs) = &mut self.support_envelopes {
+                let (k0, k1, g0) = self.line.support_overlap(self.support_values[0].len());
                 for (e, values) in envs.iter_mut().zip(&self.support_values) {
-                    e.update(values, t);
+                    e.update(&values[k0..k1], g0, t);
                 }
             }
         }
@@ -303,10 +349,11 @@ impl<'a> Recorder<'a> {
         let motion = TrackMotion { u: &s.track.u, v: &s.track.v, a: &s.track.a };
         self.moments_fresh = false;
         if let (Some(d), Some(m)) = (&mut self.displacement, &mut self.moment) {
+            let (k0, k1, g0) = self.line.node_overlap(self.n_nodes);
             p.track.nodal_displacements(&s.track.u, &mut self.nodal);
-            d.update(&self.nodal, t);
+            d.update(&self.nodal[k0..k1], g0, t);
             p.track.nodal_moments(motion, &self.loads, &mut self.nodal, &mut self.work);
-            m.update(&self.nodal, t);
+            m.update(&self.nodal[k0..k1], g0, t);
             self.moments_fresh = true;
         }
         if fatigue {
@@ -319,7 +366,7 @@ impl<'a> Recorder<'a> {
             }
         }
         if record {
-            self.record(s, s.step / p.output.every, motion);
+            self.record(p, s, s.step / p.output.every, motion);
         }
         if field {
             let r = s.step / p.output.field_every;
@@ -327,14 +374,19 @@ impl<'a> Recorder<'a> {
             self.h[FIELD_T].2[r] = t;
             self.h[FIELD_U].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.u);
             self.h[FIELD_V].2[r * n_t..(r + 1) * n_t].copy_from_slice(&s.track.v);
-            let nn = self.n_nodes;
-            p.track.nodal_moments(motion, &self.loads, &mut self.h[FIELD_M].2[r * nn..(r + 1) * nn], &mut self.work);
-            p.track.nodal_displacements(&s.track.u, &mut self.h[FIELD_W].2[r * nn..(r + 1) * nn]);
+            // over the line's nodes (an absorbing layer's are not the line's)
+            let nn = self.line.line_nodes;
+            let (k0, k1, g0) = self.line.node_overlap(self.n_nodes);
+            let (fm, fw) = (r * nn + g0, r * nn + g0 + (k1 - k0));
+            p.track.nodal_moments(motion, &self.loads, &mut self.nodal, &mut self.work);
+            self.h[FIELD_M].2[fm..fw].copy_from_slice(&self.nodal[k0..k1]);
+            p.track.nodal_displacements(&s.track.u, &mut self.nodal);
+            self.h[FIELD_W].2[fm..fw].copy_from_slice(&self.nodal[k0..k1]);
+            self.moments_fresh = false;
         }
     }
 
-    fn record(&mut self, s: &State, r: usize, motion: TrackMotion<'_>) {
-        let p = self.problem;
+    fn record(&mut self, p: &Problem, s: &State, r: usize, motion: TrackMotion<'_>) {
         let v = p.motion.speed;
         let n_w = p.wheels.len();
         p.rail_points(s.time, &mut self.points);
@@ -369,12 +421,21 @@ impl<'a> Recorder<'a> {
             self.h[VEH_A].2[r * n_vr..(r + 1) * n_vr].copy_from_slice(&s.vehicles.a);
         }
         let n_rs = p.output.supports.len();
-        for (c, &i) in p.output.supports.iter().enumerate() {
+        for (c, &g) in p.output.supports.iter().enumerate() {
             let k = r * n_rs + c;
+            // the line's support g in the model (outside the window: at rest, bonded)
+            let local = g as i64 - self.line.support_offset;
+            let Some(sup) = usize::try_from(local).ok().and_then(|i| p.track.supports().get(i).map(|s| (i, s))) else {
+                for slot in [SUP_PAD, SUP_BALLAST, SUP_U, SUP_A] {
+                    self.h[slot].2[k] = 0.0;
+                }
+                self.h[SUP_CLOSED].2[k] = 1.0;
+                continue;
+            };
+            let (i, sup) = sup;
             for (slot, values) in [SUP_PAD, SUP_BALLAST, SUP_U, SUP_A].into_iter().zip(&self.support_values) {
                 self.h[slot].2[k] = values[i];
             }
-            let sup = &p.track.supports()[i];
             self.h[SUP_CLOSED].2[k] = (sup.gap == 0.0 || self.support_values[1][i] > 0.0) as u8 as f64;
         }
         let n_s = p.output.sections.len();
@@ -398,17 +459,16 @@ impl<'a> Recorder<'a> {
     }
 
     /// Close open events at `t_end` and hand over every array.
-    pub fn finish(mut self, t_end: f64) -> Output {
-        let p = self.problem;
+    pub fn finish(mut self, p: &Problem, t_end: f64) -> Output {
         for j in 0..p.wheels.len() {
             if self.in_loss[j] {
                 self.events.push(LossEvent { wheel: j, start_time: self.loss_start[j].0, end_time: t_end, start_position: self.loss_start[j].1, ended: false });
             }
         }
         self.events.sort_by(|a, b| a.start_time.total_cmp(&b.start_time).then(a.wheel.cmp(&b.wheel)));
-        for (k, &i) in p.track.hanging().iter().enumerate() {
-            if self.gap_closed[k] {
-                self.gap_events.push((i, self.gap_close_time[k], t_end, false));
+        for g in 0..self.gap_closed.len() {
+            if self.gap_closed[g] {
+                self.gap_events.push((g, self.gap_close_time[g], t_end, false));
             }
         }
         self.gap_events.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
@@ -423,9 +483,10 @@ impl<'a> Recorder<'a> {
         arrays.push(NamedArray { name: "min_contact_force", shape: vec![n_w], data: self.min_force });
         arrays.push(NamedArray { name: "min_contact_force_time", shape: vec![n_w], data: self.min_force_time });
         arrays.push(NamedArray { name: "min_contact_force_position", shape: vec![n_w], data: self.min_force_position });
-        let rail: Vec<f64> = p.track.node_positions().iter().map(|&x| p.excitation.rail.as_ref().map_or(0.0, |r| r.eval(x).0)).collect();
+        let line = self.line;
+        let rail: Vec<f64> = (0..line.line_nodes).map(|g| p.excitation.rail.as_ref().map_or(0.0, |r| r.eval(g as f64 * line.node_spacing).0)).collect();
         arrays.push(NamedArray { name: "rail_irregularity", shape: vec![rail.len()], data: rail });
-        let nn = self.n_nodes;
+        let nn = line.line_nodes;
         for (prefix, env) in [("displacement", self.displacement), ("moment", self.moment)] {
             if let Some(e) = env {
                 let names: [&'static str; 4] = if prefix == "displacement" {
@@ -433,16 +494,16 @@ impl<'a> Recorder<'a> {
                 } else {
                     ["node_moment_max", "node_moment_max_time", "node_moment_min", "node_moment_min_time"]
                 };
-                for (name, data) in names.into_iter().zip([e.max, e.max_time, e.min, e.min_time]) {
+                for (name, data) in names.into_iter().zip(e.into_arrays()) {
                     arrays.push(NamedArray { name, shape: vec![nn], data });
                 }
             }
         }
         let n_fs = p.output.fatigue_sections.len();
         arrays.push(NamedArray { name: "fatigue_moment", shape: vec![self.fatigue.len() / n_fs.max(1), n_fs], data: self.fatigue });
-        let n_sup = p.track.supports().len();
+        let n_sup = line.line_supports;
         if n_sup > 0 {
-            let x: Vec<f64> = p.track.supports().iter().map(|s| s.x).collect();
+            let x: Vec<f64> = (0..n_sup).map(|g| (g as f64 + 0.5) * line.support_spacing).collect();
             arrays.push(NamedArray { name: "support_position", shape: vec![n_sup], data: x });
             arrays.push(NamedArray { name: "support_gap_closures", shape: vec![n_sup], data: self.gap_closures });
             let ev = &self.gap_events;
@@ -460,7 +521,7 @@ impl<'a> Recorder<'a> {
                 ["support_sleeper_acceleration_max", "support_sleeper_acceleration_max_time", "support_sleeper_acceleration_min", "support_sleeper_acceleration_min_time"],
             ];
             for (names, e) in NAMES.iter().zip(envs) {
-                for (&name, data) in names.iter().zip([e.max, e.max_time, e.min, e.min_time]) {
+                for (&name, data) in names.iter().zip(e.into_arrays()) {
                     arrays.push(NamedArray { name, shape: vec![n_sup], data });
                 }
             }
@@ -492,9 +553,9 @@ mod tests {
         for (step, &f) in forces.iter().enumerate() {
             let mut s = State { step, time: step as f64 * 0.125, track: Dofs::zeros(n), vehicles: Dofs::zeros(1), contact_force: vec![f], previous_contact_force: vec![f], ..Default::default() };
             s.track.u[node_dof] = if step == 4 { 2e-3 } else { 1e-4 * step as f64 };
-            rec.observe(&s);
+            rec.observe(&p, &s);
         }
-        let out = rec.finish(0.75);
+        let out = rec.finish(&p, 0.75);
         assert_eq!(out.events, vec![LossEvent { wheel: 0, start_time: 0.25, end_time: 0.5, start_position: 1.25, ended: true }]);
         assert_eq!(out.data("min_contact_force"), &[0.0]);
         assert_eq!(out.data("min_contact_force_time"), &[0.25]);

@@ -143,6 +143,50 @@ impl Support {
     }
 }
 
+/// How a track model's mesh sits on its line: the line's nodes are `g * node_spacing`,
+/// `g = 0..line_nodes`, its supports `(g + 1/2) support_spacing`, `g = 0..line_supports`;
+/// the model's node `k` is the line's node `node_offset + k` (outside the line where it lies
+/// in an absorbing layer beyond the line's ends), its support `i` the line's `support_offset + i`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LineMap {
+    pub node_offset: i64,
+    pub line_nodes: usize,
+    pub node_spacing: f64,
+    pub support_offset: i64,
+    pub line_supports: usize,
+    pub support_spacing: f64,
+}
+
+impl LineMap {
+    /// The line's extent `[0, L]` [m].
+    pub fn extent(&self) -> (f64, f64) {
+        (0.0, (self.line_nodes.max(1) - 1) as f64 * self.node_spacing)
+    }
+
+    /// The model's nodes `k0..k1` that are the line's nodes `g0..g0 + (k1 - k0)`, for a model
+    /// of `n` nodes: `(k0, k1, g0)`.
+    pub fn node_overlap(&self, n: usize) -> (usize, usize, usize) {
+        overlap(self.node_offset, n, self.line_nodes)
+    }
+
+    /// The same for supports.
+    pub fn support_overlap(&self, n: usize) -> (usize, usize, usize) {
+        overlap(self.support_offset, n, self.line_supports)
+    }
+}
+
+fn overlap(offset: i64, n: usize, line: usize) -> (usize, usize, usize) {
+    let k0 = (-offset).clamp(0, n as i64) as usize;
+    let k1 = (line as i64 - offset).clamp(k0 as i64, n as i64) as usize;
+    (k0, k1, (offset + k0 as i64).max(0) as usize)
+}
+
+/// What a DOF is, independent of the part of the line a model meshes: the line node it sits
+/// on (or whose support it belongs to) and which of that node's DOFs it is
+/// (0: w, 1: rotation, 2: sleeper, 3: ballast). A co-moving window carries the state across
+/// a shift of its mesh by these keys.
+pub type DofKey = (i64, u8);
+
 pub trait TrackModel: Send + Sync {
     /// Number of free DOFs.
     fn n_dof(&self) -> usize;
@@ -167,6 +211,11 @@ pub trait TrackModel: Send + Sync {
     fn node_at(&self, x: f64) -> Option<usize>;
     /// Bending moment at a fixed section `x`.
     fn moment_at(&self, x: f64, motion: TrackMotion<'_>, loads: &[PointLoad]) -> f64;
+
+    /// Where the mesh sits on its line.
+    fn line(&self) -> LineMap;
+    /// The key of every DOF, in DOF order.
+    fn dof_keys(&self) -> Vec<DofKey>;
 
     /// The discrete supports, in order along the track (none on a continuous foundation).
     fn supports(&self) -> &[Support] {

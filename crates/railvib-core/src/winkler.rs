@@ -11,8 +11,9 @@
 //! `w` and `w'`, pinned ends `w`. Element DOFs `[w1, w1', w2, w2']`.
 
 use crate::banded::SymBand;
-use crate::rail::{MomentRow, RailBeam, RailElement, RailMesh};
-use crate::track::{PointLoad, RailPoint, TrackModel, TrackMotion};
+use crate::absorbing::MeshPart;
+use crate::rail::{weighted_shape_integral, MomentRow, RailBeam, RailMesh};
+use crate::track::{DofKey, LineMap, PointLoad, RailPoint, TrackModel, TrackMotion};
 use crate::CoreError;
 
 pub const HALF_BANDWIDTH: usize = 3;
@@ -85,6 +86,8 @@ pub const MAX_ELEMENTS: usize = 10_000_000;
 #[derive(Clone, Debug)]
 pub struct WinklerBeam {
     pub spec: WinklerSpec,
+    /// The part of the line meshed (the whole line unless windowed or with absorbing ends).
+    pub part: MeshPart,
     pub element_length: f64,
     pub mass: SymBand,
     pub damping: SymBand,
@@ -92,7 +95,8 @@ pub struct WinklerBeam {
     /// The rail elements and the node-to-DOF map (`[w, ψ]`, -1 where constrained).
     pub mesh: RailMesh,
     /// Foundation stiffness and damping matrices `∫ k N^T N`, `∫ c N^T N` of each element
-    /// (row-major 4 x 4), which differ from element to element.
+    /// (row-major 4 x 4; an absorbing layer's dashpot and retardation in the damping), which
+    /// differ from element to element.
     foundation_k: Vec<[f64; 16]>,
     foundation_c: Vec<[f64; 16]>,
     /// Moment recovery of every node as one row over its element's DOFs: coefficients of
@@ -104,24 +108,6 @@ pub struct WinklerBeam {
     /// whole-track recovery there vectorizes with its coefficients in registers.
     moment_runs: Vec<(usize, usize, [f64; 12])>,
     consecutive: (usize, usize, usize),
-}
-
-/// `∫_a^b k(x) N^T N dx` and `∫_a^b c(x) N^T N dx` added to `kf`, `cf` (8-point Gauss–Legendre).
-fn weighted_shape_integral(el: &RailElement, a: f64, b: f64, kc: impl Fn(f64) -> (f64, f64), kf: &mut [f64; 16], cf: &mut [f64; 16]) {
-    const X: [f64; 8] = [-0.960_289_856_497_536_2, -0.796_666_477_413_626_7, -0.525_532_409_916_329, -0.183_434_642_495_649_8, 0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_2];
-    const W: [f64; 8] = [0.101_228_536_290_376_3, 0.222_381_034_453_374_5, 0.313_706_645_877_887_3, 0.362_683_783_378_362, 0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
-    for q in 0..8 {
-        let x = a + (b - a) * 0.5 * (X[q] + 1.0);
-        let n = el.shape(x / el.l).n;
-        let (k, c) = kc(x);
-        let w = 0.5 * W[q] * (b - a);
-        for i in 0..4 {
-            for j in 0..4 {
-                kf[i * 4 + j] += w * k * n[i] * n[j];
-                cf[i * 4 + j] += w * c * n[i] * n[j];
-            }
-        }
-    }
 }
 
 impl WinklerSpec {
@@ -197,11 +183,23 @@ impl WinklerSpec {
 }
 
 impl WinklerBeam {
-    /// Assemble the banded matrices over the free DOFs (O(n_elements)).
+    /// Assemble the banded matrices of the whole line over the free DOFs (O(n_elements)).
     pub fn assemble(spec: WinklerSpec) -> Result<Self, CoreError> {
+        let cells = spec.n_elements;
+        Self::assemble_part(spec, MeshPart::whole(cells))
+    }
+
+    /// Assemble one part of the line (cells = rail elements of `length / n_elements`): a
+    /// co-moving window, or the line with absorbing layers beyond its ends.
+    pub fn assemble_part(spec: WinklerSpec, part: MeshPart) -> Result<Self, CoreError> {
         spec.validate()?;
-        let n_el = spec.n_elements;
-        let l = spec.length / n_el as f64;
+        part.validate(if spec.boundary == Boundary::Clamped { 2 } else { 1 })?;
+        let n_el = part.count;
+        if n_el > MAX_ELEMENTS {
+            return Err(CoreError::input("track.n_elements", format!("the mesh has {n_el} elements, more than {MAX_ELEMENTS}")));
+        }
+        let l = spec.length / spec.n_elements as f64;
+        let origin = part.first as f64 * l;
         let n_nodes = n_el + 1;
         let mut node_dofs = vec![[0i64; 2]; n_nodes];
         let mut next = 0i64;
@@ -227,7 +225,13 @@ impl WinklerBeam {
         let mu = spec.rail.retardation_time;
         let mut foundation_k = Vec::with_capacity(n_el);
         let mut foundation_c = Vec::with_capacity(n_el);
-        let breaks = spec.breakpoints();
+        // the foundation (line coordinates) and the layers' dashpot (mesh coordinates)
+        let support = |x: f64| {
+            let (k, c) = spec.foundation_at(x);
+            (k, c + part.dashpot_at(x - origin, l))
+        };
+        let mut breaks: Vec<f64> = spec.breakpoints().into_iter().map(|x| x - origin).chain(part.breakpoints(l)).collect();
+        breaks.sort_by(f64::total_cmp);
         let mut b0 = 0;
         for e in 0..n_el {
             let (x0, x1) = (e as f64 * l, (e + 1) as f64 * l);
@@ -245,9 +249,9 @@ impl WinklerBeam {
                     continue;
                 }
                 let mid = 0.5 * (a + b);
-                let (k_mid, c_mid) = spec.foundation_at(mid);
-                let (k_a, c_a) = spec.foundation_at(a + 1e-9 * (b - a));
-                let (k_b, c_b) = spec.foundation_at(b - 1e-9 * (b - a));
+                let (k_mid, c_mid) = support(origin + mid);
+                let (k_a, c_a) = support(origin + a + 1e-9 * (b - a));
+                let (k_b, c_b) = support(origin + b - 1e-9 * (b - a));
                 if k_a == k_mid && k_b == k_mid && c_a == c_mid && c_b == c_mid {
                     // constant: the exact integral of N^T N
                     let integral = if a <= x0 + 1e-12 * l && b >= x1 - 1e-12 * l { unit } else { element.shape_integral(a - x0, b - x0) };
@@ -256,10 +260,16 @@ impl WinklerBeam {
                         cf[k] += c_mid * integral[k];
                     }
                 } else {
-                    // a ramp: 8-point Gauss on the sub-interval (exact for a linear ramp, 1e-12 for a cosine)
-                    weighted_shape_integral(&element, a - x0, b - x0, |x| spec.foundation_at(x0 + x), &mut kf, &mut cf);
+                    // a ramp or a layer: 8-point Gauss on the sub-interval (exact for a linear
+                    // ramp and the quadratic layer grading, 1e-12 for a cosine)
+                    weighted_shape_integral(&element, a - x0, b - x0, |x| support(origin + x0 + x), &mut kf, &mut cf);
                 }
                 a = b;
+            }
+            // the layer's added rail retardation, kept with the element's own damping
+            let mu_layer = part.retardation_of(x0, x1, l);
+            for k in 0..16 {
+                cf[k] += mu_layer * kb[k];
             }
             let d = [node_dofs[e][0], node_dofs[e][1], node_dofs[e + 1][0], node_dofs[e + 1][1]];
             for a in 0..4 {
@@ -281,8 +291,8 @@ impl WinklerBeam {
             foundation_k.push(kf);
             foundation_c.push(cf);
         }
-        let mesh = RailMesh { element, n_elements: n_el, node_dofs };
-        let mut beam = WinklerBeam { spec, element_length: l, mass, damping, stiffness, mesh, foundation_k, foundation_c, moment_rows: Vec::new(), moment_runs: Vec::new(), consecutive: (0, 0, 0) };
+        let mesh = RailMesh { element, n_elements: n_el, origin, node_dofs };
+        let mut beam = WinklerBeam { spec, part, element_length: l, mass, damping, stiffness, mesh, foundation_k, foundation_c, moment_rows: Vec::new(), moment_runs: Vec::new(), consecutive: (0, 0, 0) };
         beam.moment_rows = (0..n_nodes).map(|node| beam.moment_row(node)).collect();
         // nodes 1..n_el-1 have consecutive element DOFs 2 apart in both boundary layouts
         let lo = (1..n_el).find(|&e| beam.moment_rows[e].1 != usize::MAX).unwrap_or(n_el);
@@ -314,7 +324,7 @@ impl WinklerBeam {
     }
 
     pub fn n_elements(&self) -> usize {
-        self.spec.n_elements
+        self.mesh.n_elements
     }
 
     /// Free-DOF indices `[w1, ψ1, w2, ψ2]` of element `e`, -1 where constrained.
@@ -370,7 +380,7 @@ impl TrackModel for WinklerBeam {
                 hi = mid;
             }
         }
-        lo as f64 * self.element_length
+        self.mesh.origin + lo as f64 * self.element_length
     }
 
     fn rail_point(&self, x: f64) -> RailPoint {
@@ -378,11 +388,21 @@ impl TrackModel for WinklerBeam {
     }
 
     fn extent(&self) -> (f64, f64) {
-        (0.0, self.spec.length)
+        (self.mesh.origin, self.mesh.origin + self.mesh.n_elements as f64 * self.element_length)
     }
 
     fn node_positions(&self) -> Vec<f64> {
         self.mesh.node_positions()
+    }
+
+    fn line(&self) -> LineMap {
+        LineMap { node_offset: self.part.first, line_nodes: self.spec.n_elements + 1, node_spacing: self.element_length, support_offset: 0, line_supports: 0, support_spacing: 0.0 }
+    }
+
+    fn dof_keys(&self) -> Vec<DofKey> {
+        let mut keys = vec![(0, 0); self.n_dof()];
+        self.mesh.rail_dof_keys(&mut keys);
+        keys
     }
 
     fn nodal_displacements(&self, u: &[f64], out: &mut [f64]) {
@@ -390,7 +410,7 @@ impl TrackModel for WinklerBeam {
     }
 
     fn nodal_moments(&self, m: TrackMotion<'_>, loads: &[PointLoad], out: &mut [f64], _work: &mut Vec<f64>) {
-        let n_el = self.spec.n_elements;
+        let n_el = self.mesh.n_elements;
         // the interior run of elements whose four DOFs are consecutive, two apart per element
         let (lo, hi, first) = self.consecutive;
         for &(a, b, ref c) in &self.moment_runs {

@@ -9,7 +9,9 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use railvib_core::discrete::{DiscreteSpec, DiscreteTrack, SupportLayers};
+use railvib_core::absorbing::{LayerDamping, MeshPart};
 use railvib_core::track::TrackModel;
+use railvib_core::window::{first_window_part, simulate_window, whole_part, Ends, LineModel, Window};
 use railvib_core::{RailBeam, RailTheory,
     AlphaSet, Boundary, ContactLaw, CoreError, Excitation, FoundationSegment, Hooks, InitialState, Integrator, OutputPlan, PeriodicProfile, Problem, Ramp, SampledProfile,
     SolverSettings, TrainMotion, Vehicles, Wheel, WinklerBeam, WinklerSpec, Zhai,
@@ -109,6 +111,28 @@ impl AnyTrack {
     }
 }
 
+/// One of the core's line definitions.
+enum AnyLine {
+    Winkler(WinklerSpec),
+    Discrete(DiscreteSpec),
+}
+
+impl AnyLine {
+    fn model(&self) -> &dyn LineModel {
+        match self {
+            AnyLine::Winkler(s) => s,
+            AnyLine::Discrete(s) => s,
+        }
+    }
+
+    fn assemble(&self, part: MeshPart) -> PyResult<AnyTrack> {
+        Ok(match self {
+            AnyLine::Winkler(s) => AnyTrack::Winkler(WinklerBeam::assemble_part(s.clone(), part).map_err(to_py)?),
+            AnyLine::Discrete(s) => AnyTrack::Discrete(DiscreteTrack::assemble_part(s.clone(), part).map_err(to_py)?),
+        })
+    }
+}
+
 fn rail_beam(d: &Bound<'_, PyDict>) -> PyResult<RailBeam> {
     let theory = match field::<String>(d, "track", "rail_theory")?.as_str() {
         "euler-bernoulli" => RailTheory::EulerBernoulli,
@@ -118,7 +142,7 @@ fn rail_beam(d: &Bound<'_, PyDict>) -> PyResult<RailBeam> {
     Ok(RailBeam { bending_stiffness: field(d, "track", "bending_stiffness")?, mass_per_length: field(d, "track", "mass_per_length")?, retardation_time: field(d, "track", "retardation_time")?, theory })
 }
 
-fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
+fn line_of(d: &Bound<'_, PyDict>) -> PyResult<AnyLine> {
     let boundary = match field::<String>(d, "track", "boundary")?.as_str() {
         "clamped" => Boundary::Clamped,
         "pinned" => Boundary::Pinned,
@@ -142,7 +166,8 @@ fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
                 segments.push(FoundationSegment { start: field(s, &part, "start")?, end: field(s, &part, "end")?, stiffness: field(s, &part, "stiffness")?, damping: field(s, &part, "damping")?, ramp });
             }
             let spec = WinklerSpec { length, n_elements: field(d, "track", "n_elements")?, rail, foundation: segments, boundary };
-            Ok(AnyTrack::Winkler(WinklerBeam::assemble(spec).map_err(to_py)?))
+            spec.validate().map_err(to_py)?;
+            Ok(AnyLine::Winkler(spec))
         }
         "discrete" => {
             let sup: Bound<'_, PyDict> = field(d, "track", "supports")?;
@@ -171,10 +196,41 @@ fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
                 })
                 .collect();
             let spec = DiscreteSpec { length, spacing: field(d, "track", "spacing")?, elements_per_spacing: field(d, "track", "elements_per_spacing")?, rail, supports, boundary };
-            Ok(AnyTrack::Discrete(DiscreteTrack::assemble(spec).map_err(to_py)?))
+            spec.validate().map_err(to_py)?;
+            Ok(AnyLine::Discrete(spec))
         }
         other => Err(InputError::new_err(format!("track.model: unknown track model '{other}' (allowed: 'winkler', 'discrete')"))),
     }
+}
+
+/// The line's ends and absorbing layers (`track.absorbing`: `layer_cells`, `dashpot`,
+/// `retardation`, `line_ends`; absent: clamped or pinned ends, no layers).
+fn ends_of(d: &Bound<'_, PyDict>) -> PyResult<Ends> {
+    let Some(a) = d.get_item("absorbing")?.filter(|a| !a.is_none()) else {
+        return Ok(Ends { absorbing: false, layer: 0, damping: LayerDamping::default() });
+    };
+    let a = a.cast_into::<PyDict>().map_err(|_| InputError::new_err("track.absorbing: must be a dict"))?;
+    let part = "track.absorbing";
+    Ok(Ends { absorbing: field(&a, part, "line_ends")?, layer: field(&a, part, "layer_cells")?, damping: LayerDamping { dashpot: field(&a, part, "dashpot")?, retardation: field(&a, part, "retardation")? } })
+}
+
+/// The co-moving window (`track.window`: `ahead`, `behind`, `slack` [m]; absent: none).
+fn window_of(d: &Bound<'_, PyDict>) -> PyResult<Option<Window>> {
+    let Some(w) = d.get_item("window")?.filter(|w| !w.is_none()) else {
+        return Ok(None);
+    };
+    let w = w.cast_into::<PyDict>().map_err(|_| InputError::new_err("track.window: must be a dict"))?;
+    let part = "track.window";
+    let w = Window { ahead: field(&w, part, "ahead")?, behind: field(&w, part, "behind")?, slack: field(&w, part, "slack")? };
+    w.validate().map_err(to_py)?;
+    Ok(Some(w))
+}
+
+/// The track model of a whole line (with its absorbing layers, if any).
+fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
+    let line = line_of(d)?;
+    let part = whole_part(line.model(), &ends_of(d)?);
+    line.assemble(part)
 }
 
 /// A core contact law from its registry name and parameters (per wheelset).
@@ -256,7 +312,9 @@ fn simulate<'py>(
     excitation: Option<Bound<'py, PyDict>>,
     progress: Option<PyRef<'py, Progress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let beam = track_of(&track)?;
+    let line = line_of(&track)?;
+    let ends = ends_of(&track)?;
+    let window = window_of(&track)?;
     let sizes: Vec<usize> = field(&vehicles, "vehicles", "block_sizes")?;
     let veh = Vehicles { block_sizes: sizes, mass: vector(&vehicles, "vehicles", "mass")?, damping: vector(&vehicles, "vehicles", "damping")?, stiffness: vector(&vehicles, "vehicles", "stiffness")? };
     let offsets = vector(&wheels, "wheels", "offset")?;
@@ -290,6 +348,11 @@ fn simulate<'py>(
     let dt: f64 = field(&solver, "solver", "time_step")?;
     let scheme = integrator_of(&integrator, dt)?;
     let train = TrainMotion { speed: field(&motion, "motion", "speed")?, lead_start: field(&motion, "motion", "start_position")? };
+    let part = match &window {
+        Some(w) => first_window_part(line.model(), &ends, w, &offsets, train.lead_start),
+        None => whole_part(line.model(), &ends),
+    };
+    let beam = line.assemble(part)?;
     let mut problem = Problem::new(beam.boxed(), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
     if let Some(e) = &excitation {
         problem = problem.with_excitation(excitation_of(e)?).map_err(to_py)?;
@@ -304,8 +367,12 @@ fn simulate<'py>(
         Some(p) => (Some(p.steps.clone()), Some(p.cancel.clone())),
         None => (None, None),
     };
+    let hooks = Hooks { progress: steps.as_deref(), cancel: cancel.as_deref() };
     let out = py
-        .detach(|| railvib_core::simulate(&problem, &scheme, &init, Hooks { progress: steps.as_deref(), cancel: cancel.as_deref() }))
+        .detach(|| match &window {
+            Some(w) => simulate_window(problem, line.model(), &ends, w, part, &scheme, &init, hooks),
+            None => railvib_core::simulate(&problem, &scheme, &init, hooks),
+        })
         .map_err(to_py)?;
 
     let d = PyDict::new(py);
@@ -321,6 +388,8 @@ fn simulate<'py>(
     d.set_item("newton_iterations", out.stats.newton_iterations)?;
     d.set_item("newton_max_iterations", out.stats.newton_max_iterations)?;
     d.set_item("fallback_steps", out.stats.fallback_steps)?;
+    d.set_item("track_dofs_max", out.stats.track_dofs_max)?;
+    d.set_item("window_shifts", out.stats.window_shifts)?;
     Ok(d)
 }
 
@@ -381,6 +450,11 @@ impl TrackAssembly {
         Ok(PyArray1::from_vec(py, flat).reshape([nd.len(), 2])?.into_any())
     }
 
+    /// Position of every node of the mesh [m] (absorbing layers included).
+    fn node_positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.track.model().node_positions())
+    }
+
     /// Position of every DOF along the track [m].
     fn dof_positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         let t = self.track.model();
@@ -396,7 +470,7 @@ impl TrackAssembly {
         }
         let m = match &self.track {
             AnyTrack::Winkler(t) => t.element_matrices(e),
-            AnyTrack::Discrete(t) => t.element_matrices(),
+            AnyTrack::Discrete(t) => t.element_matrices(e),
         };
         let flat: Vec<f64> = m.iter().flat_map(|x| x.iter().copied()).collect();
         Ok(PyArray1::from_vec(py, flat).reshape([3, 4, 4])?.into_any())

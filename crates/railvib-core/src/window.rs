@@ -1,0 +1,192 @@
+//! Lines of any length: which part of the line a run meshes, and the co-moving window.
+//!
+//! A [`LineModel`] is a whole line (a Winkler or a discrete track's definition over
+//! `[0, L]`) that can mesh any part of itself ([`MeshPart`]). Without a window a run meshes
+//! the whole line, with absorbing layers beyond its ends when [`Ends::absorbing`]. With a
+//! [`Window`] it meshes only `[last wheel - behind, first wheel + ahead + slack]` (clipped at
+//! the line's ends) with absorbing layers at its artificial ends; when the first wheel comes
+//! within `ahead` of the meshed part's front, the window moves: the new part is assembled from
+//! the line at its elements' positions, the state is carried over node by node
+//! ([`carry_state`]: exact where the parts overlap, at rest where the track enters), and the
+//! stepper is rebuilt on the new matrices. The cost per step is that of the window, whatever
+//! the line's length; the moves cost one factorization each, every `slack` metres.
+
+use std::collections::HashMap;
+
+use crate::absorbing::{LayerDamping, MeshPart};
+use crate::discrete::{DiscreteSpec, DiscreteTrack};
+use crate::driver::{advance, Hooks};
+use crate::integrator::Integrator;
+use crate::problem::Problem;
+use crate::recorder::{Output, Recorder};
+use crate::state::{InitialState, State};
+use crate::track::{DofKey, TrackModel};
+use crate::winkler::{WinklerBeam, WinklerSpec};
+use crate::CoreError;
+
+/// A whole line that can mesh any part of itself; a cell is a rail element (Winkler) or a
+/// support spacing (discrete).
+pub trait LineModel: Send + Sync {
+    fn cells(&self) -> usize;
+    fn cell_length(&self) -> f64;
+    fn build(&self, part: MeshPart) -> Result<Box<dyn TrackModel>, CoreError>;
+}
+
+impl LineModel for WinklerSpec {
+    fn cells(&self) -> usize {
+        self.n_elements
+    }
+    fn cell_length(&self) -> f64 {
+        self.length / self.n_elements as f64
+    }
+    fn build(&self, part: MeshPart) -> Result<Box<dyn TrackModel>, CoreError> {
+        Ok(Box::new(WinklerBeam::assemble_part(self.clone(), part)?))
+    }
+}
+
+impl LineModel for DiscreteSpec {
+    fn cells(&self) -> usize {
+        self.n_supports()
+    }
+    fn cell_length(&self) -> f64 {
+        self.spacing
+    }
+    fn build(&self, part: MeshPart) -> Result<Box<dyn TrackModel>, CoreError> {
+        Ok(Box::new(DiscreteTrack::assemble_part(self.clone(), part)?))
+    }
+}
+
+/// The ends of the line, and the absorbing layers (at absorbing line ends and at a window's
+/// ends): `layer` cells graded up to `damping`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ends {
+    pub absorbing: bool,
+    pub layer: usize,
+    pub damping: LayerDamping,
+}
+
+/// A co-moving window: metres of line modelled ahead of the first and behind the last
+/// wheelset, and the slack ahead by which it moves at a time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    pub ahead: f64,
+    pub behind: f64,
+    pub slack: f64,
+}
+
+impl Window {
+    pub fn validate(&self) -> Result<(), CoreError> {
+        for (name, v) in [("track.window.ahead", self.ahead), ("track.window.behind", self.behind), ("track.window.slack", self.slack)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(CoreError::input(name, format!("{v} m must be positive and finite")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The part of the line a run meshes.
+pub fn whole_part(line: &dyn LineModel, ends: &Ends) -> MeshPart {
+    if ends.absorbing && ends.layer > 0 {
+        MeshPart::absorbing(line.cells(), ends.layer, ends.damping)
+    } else {
+        MeshPart::whole(line.cells())
+    }
+}
+
+/// The window's part for a train from `x_back` to `x_front` [m]: the cells from `behind` the
+/// last wheelset to `ahead + slack` past the first, clipped at the line's ends (beyond which the
+/// line's own absorbing layers lie, if it has them), with layers at the window's own ends.
+pub fn window_part(line: &dyn LineModel, ends: &Ends, w: &Window, x_back: f64, x_front: f64) -> MeshPart {
+    let (h, n, layer) = (line.cell_length(), line.cells() as i64, ends.layer);
+    let lo = ((x_back - w.behind) / h).floor() as i64;
+    let hi = ((x_front + w.ahead + w.slack) / h).ceil() as i64;
+    let line_layer = if ends.absorbing { layer } else { 0 };
+    let (first, left) = if lo <= 0 { (-(line_layer as i64), line_layer) } else { (lo - layer as i64, layer) };
+    let (end, right) = if hi >= n { (n + line_layer as i64, line_layer) } else { (hi + layer as i64, layer) };
+    MeshPart { first, count: (end - first) as usize, layers: [left, right], damping: ends.damping }
+}
+
+/// Carry the state of `old`'s DOFs over to `new`'s by their keys: the same value where a DOF
+/// is in both, at rest where the track enters the window. Hanging supports' forces likewise.
+pub fn carry_state(state: &mut State, old: &dyn TrackModel, new: &dyn TrackModel) {
+    let old_keys: HashMap<DofKey, usize> = old.dof_keys().into_iter().enumerate().map(|(d, k)| (k, d)).collect();
+    let map: Vec<Option<usize>> = new.dof_keys().iter().map(|k| old_keys.get(k).copied()).collect();
+    let carry = |x: &mut Vec<f64>| {
+        if !x.is_empty() {
+            *x = map.iter().map(|o| o.map_or(0.0, |d| x[d])).collect();
+        }
+    };
+    let t = &mut state.track;
+    for x in [&mut t.u, &mut t.v, &mut t.a, &mut t.a_prev] {
+        carry(x);
+    }
+    let (g_old, g_new) = (old.line().support_offset, new.line().support_offset);
+    let forces: HashMap<i64, (f64, f64)> = old.hanging().iter().enumerate().map(|(k, &i)| (i as i64 + g_old, (state.support_force[k], state.previous_support_force[k]))).collect();
+    let (f, fp): (Vec<f64>, Vec<f64>) = new.hanging().iter().map(|&i| forces.get(&(i as i64 + g_new)).copied().unwrap_or((0.0, 0.0))).unzip();
+    state.support_force = f;
+    state.previous_support_force = fp;
+}
+
+/// Positions of the last and the first wheelset at time `t`.
+fn train_extent(problem: &Problem, t: f64) -> (f64, f64) {
+    let xs = (0..problem.wheels.len()).map(|j| problem.wheel_position(j, t));
+    xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
+}
+
+/// The window's first part, for a problem's train at t = 0.
+pub fn first_window_part(line: &dyn LineModel, ends: &Ends, w: &Window, problem_wheels: &[f64], lead_start: f64) -> MeshPart {
+    let back = problem_wheels.iter().map(|o| lead_start - o).fold(f64::INFINITY, f64::min);
+    let front = problem_wheels.iter().map(|o| lead_start - o).fold(f64::NEG_INFINITY, f64::max);
+    window_part(line, ends, w, back, front)
+}
+
+/// Run a problem on a co-moving window over `line`. `problem.track` must be `line`'s `part`,
+/// the window's part at t = 0 ([`first_window_part`]).
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_window(mut problem: Problem, line: &dyn LineModel, ends: &Ends, w: &Window, mut part: MeshPart, integrator: &Integrator, init: &InitialState, hooks: Hooks<'_>) -> Result<Output, CoreError> {
+    w.validate()?;
+    if problem.wheels.is_empty() {
+        return Err(CoreError::input("track.window", "a window follows the train, which has no wheelset".into()));
+    }
+    if !(problem.motion.speed >= 0.0) {
+        return Err(CoreError::input("train.speed", format!("{} m/s: a window follows a train running forward (speed >= 0)", problem.motion.speed)));
+    }
+    if problem.output.field_every > 0 {
+        return Err(CoreError::input("output.field_every", "whole-track snapshots are not available on a co-moving window (its DOFs change); use output.sections and the envelopes".into()));
+    }
+    if !(init.track_u.is_empty() && init.track_v.is_empty()) {
+        return Err(CoreError::input("initial track displacement", "an initial track state is not available on a co-moving window".into()));
+    }
+    let mut state = State::initial(&problem, init)?;
+    let mut recorder = Recorder::new(&problem);
+    recorder.observe(&problem, &state);
+    let (mut dofs_max, mut shifts) = (problem.track.n_dof(), 0);
+    let n_cells = line.cells() as i64;
+    loop {
+        // the window moves once the first wheel is within `ahead` of its front (unless the
+        // front is the line's end)
+        let front_cell = part.first + (part.count - part.layers[1]) as i64;
+        let move_at = if front_cell >= n_cells { f64::INFINITY } else { front_cell as f64 * line.cell_length() - w.ahead };
+        {
+            let p = &problem;
+            let mut stepper = crate::stepper::stepper_for(p, integrator)?;
+            advance(p, stepper.as_mut(), &mut state, &mut recorder, hooks, |s| train_extent(p, s.time).1 >= move_at)?;
+        }
+        if state.step >= problem.n_steps {
+            break;
+        }
+        let (back, front) = train_extent(&problem, state.time);
+        part = window_part(line, ends, w, back, front);
+        let next = line.build(part)?;
+        carry_state(&mut state, &*problem.track, &*next);
+        problem.track = next;
+        recorder.retarget(&problem);
+        dofs_max = dofs_max.max(problem.track.n_dof());
+        shifts += 1;
+    }
+    let mut out = recorder.finish(&problem, state.time);
+    out.stats.track_dofs_max = dofs_max;
+    out.stats.window_shifts = shifts;
+    Ok(out)
+}
