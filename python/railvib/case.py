@@ -205,6 +205,12 @@ class Case:
                 raise CaseError(f"output.supports[{i}]", x, "applies to the discrete track model only (a Winkler track has no supports); use output.sections")
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.supports[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
+        if self.track.window is not None and self.output.field_every > 0 and "field_every" not in getattr(self.output, "_derived_fields", ()):
+            raise CaseError(
+                "output.field_every",
+                self.output.field_every,
+                "whole-track snapshots are not available on a co-moving window (track.window: its DOFs change as it moves); set output.field_every = 0 and use output.sections and the envelopes",
+            )
         if self.solver.end_time is None and self.train.start_position >= self.track.length:
             raise CaseError("train.start_position", self.train.start_position, f"must be before the track end {self.track.length:g} m when solver.end_time is not given")
         end = self.end_time

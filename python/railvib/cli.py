@@ -56,7 +56,7 @@ def _summary(result) -> str:
     pct = result.contact_force_percent
     lines = [
         f"{result.case.contact.law}, v = {result.case.train.speed:g} m/s: {result.n_steps} steps, "
-        f"{result.n_dof} DOF, solver {result.solver_seconds:.3f} s "
+        f"{result.n_dof} DOF" + (f" (co-moving window, moved {result.window_shifts} times)" if result.case.track.window is not None else "") + f", solver {result.solver_seconds:.3f} s "
         f"({1e6 * result.solver_seconds / max(result.n_steps, 1):.2f} us/step)",
         f"recorded contact force [% of static]: min {pct.min():.2f} (wheelset {pct.min(0).argmin() + 1}), "
         f"max {pct.max():.2f} (wheelset {pct.max(0).argmax() + 1})",

@@ -169,6 +169,7 @@ class Result:
     fallback_steps: int = 0  # steps solved by the Gauss-Seidel fallback (lift-off/landing)
     n_steps: int = 0
     n_dof: int = 0
+    window_shifts: int = 0  # times a co-moving window moved (0 without one)
     solver_seconds: float = 0.0
 
     @classmethod
@@ -241,6 +242,7 @@ class Result:
             newton_max_iterations=int(raw["newton_max_iterations"]),
             n_steps=n_steps,
             n_dof=int(raw["track_dofs_max"]) + layout.n_dof,
+            window_shifts=int(raw["window_shifts"]),
             solver_seconds=solver_seconds,
             **env,
         )

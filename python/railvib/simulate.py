@@ -99,7 +99,10 @@ def core_problem(case: Case, initial_state: InitialState | None = None, laws=Non
     layout = case.train.layout()
     law_names, law_params, _, _ = laws if laws is not None else contact_laws(case, layout)
     init = initial_state or InitialState()
-    n_t = assemble_track(case.track).n_dof if any(v is not None for v in (init.track_displacement, init.track_velocity)) else 0
+    track_state = any(v is not None for v in (init.track_displacement, init.track_velocity))
+    if track_state and case.track.window is not None:
+        raise CaseError("initial_state.track_displacement", "given", "an initial track state is not available on a co-moving window (track.window): the window starts at rest")
+    n_t = assemble_track(case.track).n_dof if track_state else 0
     return dict(
         track=core_track(case.track),
         vehicles={
@@ -119,7 +122,7 @@ def core_problem(case: Case, initial_state: InitialState | None = None, laws=Non
         output={
             "every": case.output.every,
             "sections": [float(x) for x in case.output.sections],
-            "field_every": case.output.field_every,
+            "field_every": 0 if case.track.window is not None else case.output.field_every,
             "vehicles": case.output.vehicles,
             "envelopes": case.output.envelopes,
             "supports": case.output.support_indices(case.track),
