@@ -171,6 +171,30 @@ def track_model_rows(repeat):
     return out
 
 
+def window_rows(repeat, steps):
+    """The 16-car train (64 wheelsets) of the long-train example at 80 m/s over FRA class 4 track
+    on a co-moving window (+-30 m), the line 1, 10 and 100 km long, and the whole line modelled
+    (1 and 10 km) side by side: the cost of a step is the difference of runs of 3N and N steps
+    over 2N (what a run's length adds), the fixed cost (line definition, irregularity synthesis,
+    first assembly, outputs over the line) is the rest."""
+    import dataclasses
+
+    base = railvib.example_case("long-train")
+    extent = float(base.train.layout().offsets.max())
+    out = []
+    for km, window in ((1, True), (10, True), (100, True), (1, False), (10, False)):
+        length = 1000.0 * km
+        track = dataclasses.replace(base.track, length=length, foundation=(railvib.FoundationSegment(start=0.0, end=length, stiffness=1.3e8, damping=2.8667e5),), window=railvib.Window() if window else None)
+        case = dataclasses.replace(base, track=track, train=dataclasses.replace(base.train, start_position=extent + 1.0))
+        times = {}
+        for n in (steps, 3 * steps):
+            c = case.with_overrides({"solver.end_time": n * case.solver.time_step, "output.sections": [extent + 100.0]})
+            times[n], res = best_solver_time(c, repeat)
+        per_step = (times[3 * steps] - times[steps]) / (2 * steps)
+        out.append({"line_km": km, "window": window, "n_dof": res.n_dof, "window_shifts": res.window_shifts, "us_per_step": 1e6 * per_step, "fixed_s": times[steps] - steps * per_step, "real_time_factor": case.solver.time_step / per_step})
+    return out
+
+
 def sweep_throughput(base, n_cases=200):
     """Cases per second of a sweep of the reference case (0.3 s of it, one-sided contact)
     on the thread pool and on a local Dask cluster of processes, all cores."""
@@ -238,6 +262,7 @@ def main():
     assembly = {km: assembly_seconds(km, max(1, args.repeat // 2)) for km in ((1, 10) if args.quick else (1, 10, 100))}
 
     throughput = None if args.quick else sweep_throughput(base)
+    window = window_rows(max(1, args.repeat // 2), max(args.steps, 1000))
     memory = {law: peak_memory_mb(law) for law in sorted(railvib.CONTACT_LAWS)}
     cli = cli_seconds()
 
@@ -257,9 +282,14 @@ def main():
     print(f"whole CLI run of the reference case (railvib run, incl. start-up and NetCDF): {cli:.2f} s")
     if throughput:
         print(f"200-case sweep (reference case, 0.3 s each), {os.cpu_count()} cores: thread pool {throughput['threads']:.1f} cases/s, local Dask cluster of processes {throughput['processes']:.1f} cases/s (cluster start-up included)")
+    for w in window:
+        print(
+            f"16-car train (64 wheelsets), {w['line_km']:g} km line, {'co-moving window' if w['window'] else 'whole line modelled'}: {w['n_dof']} DOF, {w['us_per_step']:.1f} us/step, "
+            f"real-time factor {w['real_time_factor']:.2f} at dt = 1e-4 s (one core), fixed cost {w['fixed_s']:.2f} s"
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "monte_carlo_50_seeds_s": mc_seconds, "peak_memory_mb": memory, "cli_run_s": cli, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
+    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "monte_carlo_50_seeds_s": mc_seconds, "peak_memory_mb": memory, "cli_run_s": cli, "window": window, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
     print(f"wrote {out}")
 
 
