@@ -100,7 +100,7 @@ def packet_reflection(ratio, **absorbing):
     runs = {}
     for name, line in (("A", length), ("B", ext)):
         track = absorbing_track(line, element_length=l, **absorbing)
-        sys = assemble_track(track)
+        sys = assemble_track(track, train_back=0.0)  # the model of a run with a train at x = 0
         x = sys.dof_positions
         is_w = np.zeros(sys.n_dof, bool)
         is_w[sys.node_dofs[:, 0][sys.node_dofs[:, 0] >= 0]] = True
@@ -113,8 +113,9 @@ def packet_reflection(ratio, **absorbing):
         dt = 1 / (w / (2 * np.pi)) / 25
         case = railvib.Case(
             track=track,
-            # a load standing off the track: the run is the track's free vibration
-            train=railvib.Train(speed=0.0, start_position=-100.0, vehicles=(railvib.MovingLoad(load=1.0),)),
+            # a 1 N load standing at x = 0 (in static equilibrium, the same in both runs): the
+            # run is the track's free vibration
+            train=railvib.Train(speed=0.0, start_position=0.0, vehicles=(railvib.MovingLoad(load=1.0),)),
             solver=railvib.Solver(time_step=dt, end_time=t_end),
             output=railvib.Output(field_every=8, envelopes=False, vehicles=False),
         )

@@ -23,8 +23,10 @@ from .track import Track
 HALF_BANDWIDTH = 3
 
 
-def core_track(track: Track) -> dict:
-    """The named structure the core takes for a track."""
+def core_track(track: Track, train_back: float | None = None) -> dict:
+    """The named structure the core takes for a track. With absorbing ends the model goes on
+    beyond x = 0 under a train standing there: ``train_back`` is its last wheelset's position at
+    t = 0 (None: no train)."""
     out = {
         "model": track.model,
         "length": float(track.length),
@@ -44,6 +46,8 @@ def core_track(track: Track) -> dict:
             "dashpot": float(dashpot),
             "retardation": float(retardation),
         }
+    if train_back is not None:
+        out["train_back"] = float(train_back)
     if track.window is not None:
         w = track.window
         out["window"] = {"ahead": float(w.ahead), "behind": float(w.behind), "slack": float(w.slack)}
@@ -142,12 +146,13 @@ def band_to_sparse(band: np.ndarray) -> sp.csr_matrix:
     return (lower + strict.T).tocsr()
 
 
-def assemble_track(track: Track) -> TrackSystem:
-    """Assemble mass, damping and stiffness of the track beam over its free DOFs (in the core)."""
+def assemble_track(track: Track, train_back: float | None = None) -> TrackSystem:
+    """Assemble mass, damping and stiffness of the track beam over its free DOFs (in the core);
+    ``train_back`` as for :func:`core_track` (the model a run of a train standing there uses)."""
     from .errors import CaseError
 
     try:
-        core = _core.TrackAssembly(core_track(track))
+        core = _core.TrackAssembly(core_track(track, train_back))
     except _core.InputError as exc:
         raise CaseError("track", "(assembly)", str(exc)) from None
     return TrackSystem(core=core, bending_stiffness=track.bending_stiffness)

@@ -71,7 +71,7 @@ class Case:
         if self.output.field_every > self.n_steps:
             out.append(f"output.field_every = {self.output.field_every} is larger than the run's {self.n_steps} time steps: only the whole-track state at t = 0 is recorded")
         on = np.flatnonzero(self.train.wheelset_positions(0.0) > 0.0)
-        if len(on):
+        if len(on) and not self.static_start:
             out.append(
                 f"wheelset(s) {_ranges(on + 1)} start on the deformable track (x > 0 at t = 0): their loads are applied "
                 "suddenly there, an impact the track feels; start the train at x <= 0 (train.start_position)"
@@ -162,6 +162,14 @@ class Case:
         for key, value in overrides.items():
             set_by_path(data, Case, key, value)
         return case_from_dict(data)
+
+    @property
+    def static_start(self) -> bool:
+        """Whether the run starts in static equilibrium (the train standing on the deflected
+        track) rather than with the track at rest and the loads applied at t = 0: with absorbing
+        ends or a window, where the line goes on beyond x = 0 and the wheelsets behind it stand
+        on the track too."""
+        return self.track.end_condition == "absorbing" or self.track.window is not None
 
     @property
     def end_time(self) -> float:

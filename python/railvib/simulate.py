@@ -102,9 +102,10 @@ def core_problem(case: Case, initial_state: InitialState | None = None, laws=Non
     track_state = any(v is not None for v in (init.track_displacement, init.track_velocity))
     if track_state and case.track.window is not None:
         raise CaseError("initial_state.track_displacement", "given", "an initial track state is not available on a co-moving window (track.window): the window starts at rest")
-    n_t = assemble_track(case.track).n_dof if track_state else 0
+    train_back = float(np.min(case.train.wheelset_positions(0.0)))
+    n_t = assemble_track(case.track, train_back).n_dof if track_state else 0
     return dict(
-        track=core_track(case.track),
+        track=core_track(case.track, train_back),
         vehicles={
             "block_sizes": [int(b) for b in layout.block_sizes],
             "mass": _blocks(layout, 0),
@@ -142,6 +143,7 @@ def core_problem(case: Case, initial_state: InitialState | None = None, laws=Non
             "track_velocity": _vector("track_velocity", init.track_velocity, n_t).tolist(),
             "vehicle_displacement": _vector("vehicle_displacement", init.vehicle_displacement, layout.n_dof).tolist(),
             "vehicle_velocity": _vector("vehicle_velocity", init.vehicle_velocity, layout.n_dof).tolist(),
+            "static_start": case.static_start,
         },
     )
 

@@ -39,13 +39,68 @@ pub struct State {
 }
 
 /// Optional initial displacements and velocities (empty = zero); the accelerations follow
-/// from the equations of motion.
+/// from the equations of motion. With `static_start` (and no displacements given) the run
+/// starts in static equilibrium instead: the track deflected under the wheelsets' static loads,
+/// every wheelset on the rail with its static contact force, the rest of each vehicle settled
+/// on its wheelsets ([`static_start`]).
 #[derive(Clone, Debug, Default)]
 pub struct InitialState {
     pub track_u: Vec<f64>,
     pub track_v: Vec<f64>,
     pub vehicle_u: Vec<f64>,
     pub vehicle_v: Vec<f64>,
+    pub static_start: bool,
+}
+
+/// The static equilibrium of the train on the track at t = 0: `K u = sum N_j^T Q_j` on the
+/// track; each coupled wheelset where the rail (and its irregularity) is under it, so that its
+/// contact carries exactly `Q_j`; each vehicle's other DOFs from `K_ii z_i = -K_ib z_b`, the
+/// suspension's static balance on the displaced wheelsets (no force added for a vehicle whose
+/// suspension follows its wheelsets without strain, as the 10-DOF vehicle's does).
+pub fn static_start(problem: &Problem) -> Result<(Vec<f64>, Vec<f64>), CoreError> {
+    let t = problem.track.as_ref();
+    let mut u = vec![0.0; t.n_dof()];
+    let mut points = vec![RailPoint::default(); problem.wheels.len()];
+    problem.rail_points(0.0, &mut points);
+    for (w, p) in problem.wheels.iter().zip(&points) {
+        p.spread(w.static_load, &mut u);
+    }
+    BandCholesky::factor(t.stiffness(), "track stiffness matrix")?.solve_in_place(&mut u);
+    let veh = &problem.vehicles;
+    let mut z = vec![0.0; veh.n_dof()];
+    let mut prescribed = vec![false; veh.n_dof()];
+    for (j, w) in problem.wheels.iter().enumerate() {
+        if let Some(q) = w.dof {
+            z[q] = points[j].value(&u) + problem.excitation.profile(j, points[j].x, 0.0).0;
+            prescribed[q] = true;
+        }
+    }
+    let k = veh.stiffness_blocks();
+    for b in 0..k.sizes.len() {
+        let (off, n, st) = (k.offsets[b], k.sizes[b], k.starts[b]);
+        let free: Vec<usize> = (0..n).filter(|&i| !prescribed[off + i]).collect();
+        if free.is_empty() || free.len() == n {
+            continue;
+        }
+        let m = free.len();
+        let kb = &k.data[st..st + n * n];
+        let mut a = vec![0.0; m * m];
+        let mut rhs = vec![0.0; m];
+        for (r, &i) in free.iter().enumerate() {
+            for (c, &j) in free.iter().enumerate() {
+                a[r * m + c] = kb[i * n + j];
+            }
+            rhs[r] = -(0..n).filter(|&j| prescribed[off + j]).map(|j| kb[i * n + j] * z[off + j]).sum::<f64>();
+        }
+        let mut piv = vec![0; m];
+        crate::dense::lu_factor(&mut a, m, &mut piv).map_err(|row| CoreError::Singular { matrix: format!("suspension stiffness of vehicle block {b} (static start)"), row })?;
+        let mut work = vec![0.0; m];
+        crate::dense::lu_solve(&a, m, &piv, &mut rhs, &mut work);
+        for (r, &i) in free.iter().enumerate() {
+            z[off + i] = rhs[r];
+        }
+    }
+    Ok((u, z))
 }
 
 impl State {
@@ -70,6 +125,9 @@ impl State {
         track.u = take("initial track displacement", &init.track_u, n_t)?;
         track.v = take("initial track velocity", &init.track_v, n_t)?;
         veh.u = take("initial vehicle displacement", &init.vehicle_u, n_v)?;
+        if init.static_start && init.track_u.is_empty() && init.vehicle_u.is_empty() {
+            (track.u, veh.u) = static_start(problem)?;
+        }
         veh.v = take("initial vehicle velocity", &init.vehicle_v, n_v)?;
 
         let n_w = problem.wheels.len();

@@ -85,25 +85,36 @@ impl Window {
     }
 }
 
-/// The part of the line a run meshes.
-pub fn whole_part(line: &dyn LineModel, ends: &Ends) -> MeshPart {
-    if ends.absorbing && ends.layer > 0 {
-        MeshPart::absorbing(line.cells(), ends.layer, ends.damping)
-    } else {
-        MeshPart::whole(line.cells())
+/// How far the line is modelled behind the last wheelset before an absorbing layer begins
+/// when the train starts on the line's continuation beyond x = 0 [m] (its static deflection
+/// basin has decayed there).
+pub const BASIN_MARGIN: f64 = 5.0;
+
+/// The part of the line a run meshes without a window: the line, and with absorbing ends its
+/// continuation beyond x = 0 under the train standing there at t = 0 (`x_back`: the last
+/// wheelset's position) and a layer beyond each end.
+pub fn whole_part(line: &dyn LineModel, ends: &Ends, x_back: f64) -> MeshPart {
+    if !(ends.absorbing && ends.layer > 0) {
+        return MeshPart::whole(line.cells());
     }
+    let under_train = (((x_back - BASIN_MARGIN) / line.cell_length()).floor() as i64).min(0);
+    let mut p = MeshPart::absorbing(line.cells(), ends.layer, ends.damping);
+    p.first += under_train;
+    p.count += (-under_train) as usize;
+    p
 }
 
 /// The window's part for a train from `x_back` to `x_front` [m]: the cells from `behind` the
-/// last wheelset to `ahead + slack` past the first, clipped at the line's ends (beyond which the
-/// line's own absorbing layers lie, if it has them), with layers at the window's own ends.
+/// last wheelset to `ahead + slack` past the first, with layers at the window's ends. At a
+/// clamped or pinned end of the line the window is clipped (no layer there); beyond an
+/// absorbing end the line goes on (its end properties) and so does the window.
 pub fn window_part(line: &dyn LineModel, ends: &Ends, w: &Window, x_back: f64, x_front: f64) -> MeshPart {
     let (h, n, layer) = (line.cell_length(), line.cells() as i64, ends.layer);
     let lo = ((x_back - w.behind) / h).floor() as i64;
     let hi = ((x_front + w.ahead + w.slack) / h).ceil() as i64;
-    let line_layer = if ends.absorbing { layer } else { 0 };
-    let (first, left) = if lo <= 0 { (-(line_layer as i64), line_layer) } else { (lo - layer as i64, layer) };
-    let (end, right) = if hi >= n { (n + line_layer as i64, line_layer) } else { (hi + layer as i64, layer) };
+    let clip = !ends.absorbing;
+    let (first, left) = if clip && lo <= 0 { (0, 0) } else { (lo - layer as i64, layer) };
+    let (end, right) = if clip && hi >= n { (n, 0) } else { (hi + layer as i64, layer) };
     MeshPart { first, count: (end - first) as usize, layers: [left, right], damping: ends.damping }
 }
 
@@ -167,7 +178,8 @@ pub fn simulate_window(mut problem: Problem, line: &dyn LineModel, ends: &Ends, 
         // the window moves once the first wheel is within `ahead` of its front (unless the
         // front is the line's end)
         let front_cell = part.first + (part.count - part.layers[1]) as i64;
-        let move_at = if front_cell >= n_cells { f64::INFINITY } else { front_cell as f64 * line.cell_length() - w.ahead };
+        let clipped = part.layers[1] == 0 && front_cell >= n_cells;
+        let move_at = if clipped { f64::INFINITY } else { front_cell as f64 * line.cell_length() - w.ahead };
         {
             let p = &problem;
             let mut stepper = crate::stepper::stepper_for(p, integrator)?;

@@ -229,7 +229,9 @@ fn window_of(d: &Bound<'_, PyDict>) -> PyResult<Option<Window>> {
 /// The track model of a whole line (with its absorbing layers, if any).
 fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
     let line = line_of(d)?;
-    let part = whole_part(line.model(), &ends_of(d)?);
+    // the train's last wheelset at t = 0 (a track model for tests and modal analysis: none)
+    let x_back: f64 = d.get_item("train_back")?.map(|v| v.extract()).transpose()?.unwrap_or(0.0);
+    let part = whole_part(line.model(), &ends_of(d)?, x_back);
     line.assemble(part)
 }
 
@@ -350,7 +352,7 @@ fn simulate<'py>(
     let train = TrainMotion { speed: field(&motion, "motion", "speed")?, lead_start: field(&motion, "motion", "start_position")? };
     let part = match &window {
         Some(w) => first_window_part(line.model(), &ends, w, &offsets, train.lead_start),
-        None => whole_part(line.model(), &ends),
+        None => whole_part(line.model(), &ends, offsets.iter().map(|o| train.lead_start - o).fold(f64::INFINITY, f64::min)),
     };
     let beam = line.assemble(part)?;
     let mut problem = Problem::new(beam.boxed(), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
@@ -362,6 +364,7 @@ fn simulate<'py>(
         track_v: vector(&initial, "initial", "track_velocity")?,
         vehicle_u: vector(&initial, "initial", "vehicle_displacement")?,
         vehicle_v: vector(&initial, "initial", "vehicle_velocity")?,
+        static_start: initial.get_item("static_start")?.map(|v| v.is_truthy()).transpose()?.unwrap_or(false),
     };
     let (steps, cancel) = match &progress {
         Some(p) => (Some(p.steps.clone()), Some(p.cancel.clone())),
