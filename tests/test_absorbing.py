@@ -172,3 +172,29 @@ def test_moving_load_runs_off_an_absorbing_end_in_the_steady_state():
     assert abs(w[-1] - w_ss) < 3e-3 * w_ss  # at x = L itself
     xc, wc = under["clamped"]
     assert wc[-1] < 0.05 * w_ss  # the clamped end holds the rail
+
+
+def test_absorbing_ends_start_the_train_in_static_equilibrium():
+    """With absorbing ends the line goes on beyond x = 0 and the run starts in static equilibrium:
+    a train standing still on it (half of it before x = 0, on the line's continuation) stays
+    there, every contact force at its static load, the rail deflected as Hetényi's beam under the
+    sum of the wheel loads (wheelset 1, 2.5 m from the others of its bogie, sees its neighbours)."""
+    ref = railvib.example_case("stiffness-step")
+    track = dataclasses.replace(uniform_track(length=100.0, element_length=0.25, stiffness=K, damping=2e5), ends="absorbing")
+    case = railvib.Case(
+        track=track,
+        train=dataclasses.replace(ref.train, speed=0.0, start_position=35.0),
+        solver=railvib.Solver(time_step=1e-4, end_time=0.1),
+        output=railvib.Output(preset="summary"),
+    )
+    res = railvib.simulate(case)
+    np.testing.assert_allclose(res.contact_force, np.broadcast_to(res.static_load, res.contact_force.shape), rtol=1e-9)
+    beta = (K / (4 * EJ)) ** 0.25
+    x = res.wheelset_position[0]
+    d = np.abs(x[0] - x)
+    hetenyi = np.sum(res.static_load * beta / (2 * K) * np.exp(-beta * d) * (np.cos(beta * d) + np.sin(beta * d)))
+    assert res.rail_displacement_under_wheel[-1, 0] == pytest.approx(hetenyi, rel=1e-3)
+    assert np.ptp(res.rail_displacement_under_wheel[:, 0]) < 1e-9 * hetenyi
+    # a clamped track starts at rest with the loads applied at once: the wheels on it bounce
+    clamped = railvib.simulate(dataclasses.replace(case, track=dataclasses.replace(track, ends="clamped")))
+    assert np.ptp(clamped.contact_force_percent[:, 0]) > 10.0
