@@ -202,3 +202,82 @@ pub fn simulate_window(mut problem: Problem, line: &dyn LineModel, ends: &Ends, 
     out.stats.window_shifts = shifts;
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discrete::tests::layers;
+    use crate::rail::RailBeam;
+    use crate::winkler::{Boundary, FoundationSegment, Ramp};
+
+    fn line(length: f64, n: usize) -> WinklerSpec {
+        WinklerSpec { length, n_elements: n, rail: RailBeam::euler_bernoulli(1.28e7, 120.0, 0.0), foundation: vec![FoundationSegment { start: 0.0, end: length, stiffness: 1e8, damping: 1e5, ramp: Ramp::Step }], boundary: Boundary::Clamped }
+    }
+
+    #[test]
+    fn a_window_is_clipped_at_clamped_line_ends_and_runs_on_past_absorbing_ones() {
+        let l = line(100.0, 200); // 0.5 m cells
+        let damping = LayerDamping { dashpot: 1e5, retardation: 1e-4 };
+        let w = Window { ahead: 10.0, behind: 5.0, slack: 5.0 };
+        let clamped = Ends { absorbing: false, layer: 8, damping };
+        // inside the line: behind 5 m of the last wheel to 15 m past the first, layers at both ends
+        let p = window_part(&l, &clamped, &w, 40.0, 50.0);
+        assert_eq!((p.first, p.count, p.layers), (70 - 8, 130 - 70 + 16, [8, 8]));
+        // at the line's start: clipped, no layer there
+        let p = window_part(&l, &clamped, &w, -20.0, 2.0);
+        assert_eq!((p.first, p.layers), (0, [0, 8]));
+        // past the line's end likewise
+        let p = window_part(&l, &clamped, &w, 80.0, 95.0);
+        assert_eq!((p.first + p.count as i64, p.layers), (200, [8, 0]));
+        // an absorbing line goes on: nothing is clipped
+        let absorbing = Ends { absorbing: true, ..clamped };
+        let p = window_part(&l, &absorbing, &w, -20.0, 2.0);
+        assert_eq!((p.first, p.layers), (-50 - 8, [8, 8]));
+        // without a window: the whole line, and with absorbing ends the train standing before it
+        assert_eq!(whole_part(&l, &clamped, -30.0), MeshPart::whole(200));
+        let p = whole_part(&l, &absorbing, -30.0);
+        assert_eq!((p.first, p.first + p.count as i64, p.layers), (-70 - 8, 208, [8, 8]));
+        assert_eq!(whole_part(&l, &absorbing, 10.0).first, -8);
+    }
+
+    #[test]
+    fn the_state_moves_with_the_window_by_line_node() {
+        let l = line(100.0, 200);
+        let ends = Ends { absorbing: false, layer: 4, damping: LayerDamping { dashpot: 1e5, retardation: 0.0 } };
+        let a = l.build(MeshPart { first: 10, count: 40, layers: [4, 4], damping: ends.damping }).unwrap();
+        let b = l.build(MeshPart { first: 30, count: 40, layers: [4, 4], damping: ends.damping }).unwrap();
+        let f = |x: f64| (0.3 * x).sin();
+        let mut s = State { track: crate::state::Dofs::zeros(a.n_dof()), ..Default::default() };
+        let keys = a.dof_keys();
+        for d in 0..a.n_dof() {
+            s.track.u[d] = f(a.dof_position(d)) + keys[d].1 as f64; // w and rotation told apart
+        }
+        carry_state(&mut s, &*a, &*b);
+        assert_eq!(s.track.u.len(), b.n_dof());
+        let (a0, a1) = a.extent();
+        for (d, k) in b.dof_keys().iter().enumerate() {
+            let x = b.dof_position(d);
+            // inside a's part (its clamped end nodes have no DOFs: their values are 0 too)
+            let expect = if x > a0 + 1e-9 && x < a1 - 1e-9 { f(x) + k.1 as f64 } else { 0.0 };
+            assert!((s.track.u[d] - expect).abs() < 1e-12, "dof {d} at {x}: {} vs {expect}", s.track.u[d]);
+        }
+        assert!(s.track.a_prev.is_empty());
+    }
+
+    #[test]
+    fn hanging_sleepers_keep_their_force_across_a_move() {
+        let mut sup = vec![layers(0.0, 0.0, 0.0); 40];
+        sup[20].gap = 1e-3;
+        let spec = DiscreteSpec { length: 24.0, spacing: 0.6, elements_per_spacing: 2, rail: RailBeam::euler_bernoulli(1.32e7, 121.0, 0.0), supports: sup, boundary: Boundary::Clamped };
+        let d = LayerDamping::default();
+        let a = spec.build(MeshPart { first: 5, count: 20, layers: [0, 0], damping: d }).unwrap();
+        let b = spec.build(MeshPart { first: 12, count: 20, layers: [0, 0], damping: d }).unwrap();
+        assert_eq!((a.hanging(), b.hanging()), (&[15usize][..], &[8usize][..]));
+        let mut s = State { track: crate::state::Dofs::zeros(a.n_dof()), support_force: vec![123.0], previous_support_force: vec![45.0], ..Default::default() };
+        carry_state(&mut s, &*a, &*b);
+        assert_eq!((s.support_force.clone(), s.previous_support_force.clone()), (vec![123.0], vec![45.0]));
+        let c = spec.build(MeshPart { first: 21, count: 19, layers: [0, 0], damping: d }).unwrap();
+        carry_state(&mut s, &*b, &*c);
+        assert!(s.support_force.is_empty()); // the hanging sleeper has left the window
+    }
+}
