@@ -153,3 +153,26 @@ def test_discrete_track_loader_raises_only_railvib_errors(data):
 @given(numeric_mutation(DISCRETE, DISCRETE_NUMERIC))
 def test_odd_numbers_on_a_discrete_track_are_refused_or_run_cleanly(data):
     refused_or_runs_cleanly(data)
+
+
+# absorbing ends and a co-moving window (the reference study on them) the same way
+WINDOWED = to_dict(railvib.example_case().with_overrides({"track.ends": "absorbing", "track.window.ahead": 30.0, "output.field_every": 0}))
+WINDOWED_PATHS = list(paths(WINDOWED))
+WINDOWED_NUMERIC = [p for p in numeric_paths(WINDOWED, WINDOWED_PATHS) if p[:2] in (("track", "window"), ("track", "absorbing")) or p[0] == "train"]
+
+
+def test_the_windowed_reference_has_its_window_and_layers():
+    assert set(WINDOWED["track"]["window"]) == {"ahead", "behind", "slack"}
+    assert WINDOWED["track"]["ends"] == "absorbing" and "length" in WINDOWED["track"]["absorbing"]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_case(WINDOWED, WINDOWED_PATHS))
+def test_windowed_loader_raises_only_railvib_errors(data):
+    only_railvib_errors(lambda: case_from_dict(data))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(numeric_mutation(WINDOWED, WINDOWED_NUMERIC))
+def test_odd_window_and_layer_numbers_are_refused_or_run_cleanly(data):
+    refused_or_runs_cleanly(data)
