@@ -78,7 +78,10 @@ class Case:
             )
         never = np.flatnonzero(self.train.wheelset_positions(self.end_time) < 0.0)
         if len(never):
-            out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
+            if self.track.end_condition == "absorbing":
+                out.append(f"wheelset(s) {_ranges(never + 1)} never reach the line (x >= 0) before the run ends (t = {self.end_time:g} s); they run on its continuation before x = 0")
+            else:
+                out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
         out.extend(self._element_passing_warnings())
         size = self.estimated_output_bytes()
         if size > 2e9:

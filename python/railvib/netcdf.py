@@ -131,6 +131,7 @@ def result_to_dataset(result):
             "time_step_s": case.solver.time_step,
             "n_steps": result.n_steps,
             "n_dof": result.n_dof,
+            "track_ends": case.track.end_condition,
             "window_shifts": result.window_shifts,
             "newton_iterations": result.newton_iterations,
             "newton_max_iterations_per_step": result.newton_max_iterations,

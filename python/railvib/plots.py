@@ -120,7 +120,7 @@ def plot_result(ds, out: str | Path) -> list[Path]:
         length = float(x[-1])
         for a, curves_ in zip(axs, [[(x, w_lo), (x, w_hi)], [(x, m_lo), (x, m_hi)], stress_curves]):
             if curves_:
-                _clip_track_ends(a, curves_, length)
+                _clip_track_ends(a, curves_, length, _end_margin(ds))
         axs[0].legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2, borderaxespad=0.0)
         for a in axs:
             a.grid(alpha=0.3)
@@ -276,7 +276,7 @@ def plot_contact_forces(ds, path: Path) -> Path:
     ax.set_xlabel("wheelset position x [m]")
     ax.set_ylabel("contact force\n[% of static load]")
     ax.grid(alpha=0.3)
-    _clip_track_ends(ax, curves, length)
+    _clip_track_ends(ax, curves, length, _end_margin(ds))
     fig.suptitle(f"Contact forces ({ds.attrs.get('contact_law', '')}, v = {ds.attrs.get('speed_m_per_s', '')} m/s)", x=0.98, ha="right", fontsize=10)
     if cmap is None:
         fig.legend(*ax.get_legend_handles_labels(), loc="outside upper left", ncol=min(n, 6), fontsize=8)
@@ -308,6 +308,13 @@ def plot_contact_forces(ds, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _end_margin(ds) -> float:
+    """How close to the track ends the scale looks away (none from absorbing ends)."""
+    from .result import Result
+
+    return 0.0 if ds.attrs.get("track_ends") == "absorbing" else Result.END_MARGIN
+
+
 def _clip_track_ends(ax, curves, length: float, margin: float | None = None) -> None:
     """Scale an along-track axis to the curves away from the track ends (``Result.END_MARGIN``),
     where the rigid track beyond the clamped ends is an excitation of its own, and say so when
@@ -315,6 +322,8 @@ def _clip_track_ends(ax, curves, length: float, margin: float | None = None) -> 
     from .result import Result
 
     margin = Result.END_MARGIN if margin is None else margin
+    if margin <= 0:
+        return
     inner = [f[(x > margin) & (x < length - margin)] for x, f in curves]
     inner = [v for v in inner if v.size]
     if not inner:
@@ -349,7 +358,7 @@ def plot_comparison(datasets: dict, out: str | Path, *, wheelsets=(1, 6), sectio
         ax.set_xlabel(f"position of wheelset {ws} [m]")
         ax.set_ylabel("contact force\n[% of static load]")
         ax.grid(alpha=0.3)
-        _clip_track_ends(ax, [(ds["wheelset_position"].sel(wheelset=ws).values, ds["contact_force_percent"].sel(wheelset=ws).values) for ds in datasets.values()], float(first["node"].values[-1]))
+        _clip_track_ends(ax, [(ds["wheelset_position"].sel(wheelset=ws).values, ds["contact_force_percent"].sel(wheelset=ws).values) for ds in datasets.values()], float(first["node"].values[-1]), _end_margin(first))
         fig.legend(*ax.get_legend_handles_labels(), loc="outside upper left", ncol=len(datasets), fontsize=8)
         fig.suptitle(f"Contact force of wheelset {ws}, v = {speed} m/s", x=0.98, ha="right", fontsize=10)
         if x_step is not None:
@@ -407,7 +416,7 @@ def plot_comparison(datasets: dict, out: str | Path, *, wheelsets=(1, 6), sectio
     ax.set_ylabel("acceleration [m/s²]")
     fig.suptitle(f"Wheelset 1 acceleration, v = {speed} m/s", x=0.98, ha="right", fontsize=10)
     ax.grid(alpha=0.3)
-    _clip_track_ends(ax, [(ds["wheelset_position"].sel(wheelset=1).values, ds["wheelset_acceleration"].sel(wheelset=1).values) for ds in datasets.values()], float(first["node"].values[-1]))
+    _clip_track_ends(ax, [(ds["wheelset_position"].sel(wheelset=1).values, ds["wheelset_acceleration"].sel(wheelset=1).values) for ds in datasets.values()], float(first["node"].values[-1]), _end_margin(first))
     fig.legend(*ax.get_legend_handles_labels(), loc="outside upper left", ncol=len(datasets), fontsize=8)
     files.append(_save(fig, d / "wheelset_1_acceleration.png"))
     return files

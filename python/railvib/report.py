@@ -116,7 +116,7 @@ def _result_summary(ds, case) -> str:
     x = ds["node"].values
     from .result import Result
 
-    margin = Result.END_MARGIN
+    margin = 0.0 if ds.attrs.get("track_ends") == "absorbing" else Result.END_MARGIN
     inner = (x >= x[0] + margin) & (x <= x[-1] - margin)
     track_rows = []
     for name, label, scale, unit, pick in (
@@ -130,7 +130,7 @@ def _result_summary(ds, case) -> str:
             k = int(pick(v))
             track_rows.append([label, f"{scale * v[k]:.3f} {unit}", f"{x[inner][k]:.2f}"])
     if track_rows:
-        parts.append("<h3>Track</h3>" + table([f"quantity (over every time step, more than {margin:g} m from the track ends)", "value", "at x [m]"], track_rows))
+        parts.append("<h3>Track</h3>" + table([f"quantity (over every time step, more than {margin:g} m from the track ends)" if margin > 0 else "quantity (over every time step, the whole line: its ends absorb)", "value", "at x [m]"], track_rows))
     if "fatigue_section" in ds:
         from .fatigue import assess_dataset
 

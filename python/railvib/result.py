@@ -296,12 +296,17 @@ class Result:
     #: moments and the rigid track beyond are the model's boundary, not the track's response
     END_MARGIN = 2.0
 
+    @property
+    def end_margin(self) -> float:
+        """END_MARGIN on clamped or pinned ends; 0 on absorbing ones (nothing reflects there)."""
+        return 0.0 if self.case.track.end_condition == "absorbing" else self.END_MARGIN
+
     def extremes(self, margin: float | None = None) -> dict:
         """The largest deflection, rail foot tension and rail head compression along the track
         over every time step, away from the track ends, with where and when:
         ``{"deflection": (value, x, t), "foot": ..., "head": ...}`` (a quantity is missing when its
         envelope or section modulus is)."""
-        margin = self.END_MARGIN if margin is None else margin
+        margin = self.end_margin if margin is None else margin
         x = self.node_positions
         inside = (x >= x[0] + margin) & (x <= x[-1] - margin)
         if not inside.any():
@@ -331,7 +336,10 @@ class Result:
             what, scale, unit = names[key]
             lines.append(f"{what}: {scale * value:.2f} {unit} at x = {x:.2f} m (t = {t:.4f} s)")
         if lines:
-            lines.append(f"  (over every time step, at the nodes more than {self.END_MARGIN:g} m from the track ends, whose clamped reactions are the model's boundary)")
+            if self.end_margin > 0:
+                lines.append(f"  (over every time step, at the nodes more than {self.END_MARGIN:g} m from the track ends, whose clamped reactions are the model's boundary)")
+            else:
+                lines.append("  (over every time step, at every node of the line; its ends are absorbing)")
         return "\n".join(lines)
 
     def run_warnings(self) -> list[str]:
@@ -358,7 +366,7 @@ class Result:
         x = self.min_contact_force_position[j]
         length = self.case.track.length
         where = f"x = {x:.2f} m"
-        if abs(x - length) < 2.0 or abs(x) < 2.0:
+        if self.end_margin > 0 and (abs(x - length) < self.end_margin or abs(x) < self.end_margin):
             where += " (at a track end: the rigid track beyond it is itself an excitation)"
         lines.append(
             f"minimum contact force: {self.min_contact_force[j] / 1e3:.2f} kN = {100 * self.min_contact_force[j] / q[j]:.1f} % "
