@@ -147,7 +147,8 @@ class Case:
         n_el = self.track.n_elements
         n_rec = self.n_steps // self.output.every + 1
         per_record = 1 + 9 * n_w + 2 * n_v + 4 * n_s
-        n_fields = self.n_steps // self.output.field_every + 1 if self.output.field_every else 0
+        field_every = 0 if self.track.window is not None else self.output.field_every  # a window records no snapshots
+        n_fields = self.n_steps // field_every + 1 if field_every else 0
         per_field = 2 * (n_el + 1)
         n_sup = self.track.supports.count(self.track.length) if self.track.model == "discrete" else 0
         per_record += 5 * len(self.output.supports)
