@@ -198,3 +198,18 @@ def test_absorbing_ends_start_the_train_in_static_equilibrium():
     # a clamped track starts at rest with the loads applied at once: the wheels on it bounce
     clamped = railvib.simulate(dataclasses.replace(case, track=dataclasses.replace(track, ends="clamped")))
     assert np.ptp(clamped.contact_force_percent[:, 0]) > 10.0
+
+
+def test_zhai_explicit_scheme_on_absorbing_ends_follows_newmark():
+    """Zhai's explicit scheme gets layers that damp by their dashpot alone (a retardation would
+    make it unstable at any practical time step; asking for one is refused): it runs stably on
+    absorbing ends and follows the implicit reference scheme."""
+    base = railvib.example_case("stiffness-step").with_overrides({"output.field_every": 0, "track.ends": "absorbing", "solver.end_time": 0.5})
+    newmark = railvib.simulate(base)
+    zhai = railvib.simulate(base.with_overrides({"solver.scheme": "zhai", "solver.time_step": 4e-6, "output.every": 25}))
+    n = min(len(zhai.time), len(newmark.time))
+    np.testing.assert_allclose(zhai.time[:n], newmark.time[:n], atol=1e-9)
+    assert np.abs(zhai.contact_force_percent[:n] - newmark.contact_force_percent[:n]).max() < 0.2
+    with pytest.raises(railvib.CaseError) as err:
+        base.with_overrides({"solver.scheme": "zhai", "solver.time_step": 4e-6, "track.absorbing.retardation": 1e-4})
+    assert err.value.field == "track.absorbing.retardation"

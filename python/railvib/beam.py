@@ -23,10 +23,11 @@ from .track import Track
 HALF_BANDWIDTH = 3
 
 
-def core_track(track: Track, train_back: float | None = None) -> dict:
+def core_track(track: Track, train_back: float | None = None, explicit: bool = False) -> dict:
     """The named structure the core takes for a track. With absorbing ends the model goes on
     beyond x = 0 under a train standing there: ``train_back`` is its last wheelset's position at
-    t = 0 (None: no train)."""
+    t = 0 (None: no train). ``explicit``: the run uses an explicit scheme (the layers' damping,
+    :meth:`Track.layer_damping`)."""
     out = {
         "model": track.model,
         "length": float(track.length),
@@ -39,15 +40,14 @@ def core_track(track: Track, train_back: float | None = None) -> dict:
         "boundary": "clamped" if track.end_condition == "absorbing" else track.end_condition,
     }
     if track.end_condition == "absorbing" or track.window is not None:
-        dashpot, retardation = track.layer_damping()
+        dashpot, retardation = track.layer_damping(explicit)
         out["absorbing"] = {
             "line_ends": track.end_condition == "absorbing",
             "layer_cells": int(round(track.absorbing.length / track.cell_length)),
             "dashpot": float(dashpot),
             "retardation": float(retardation),
         }
-    if train_back is not None:
-        out["train_back"] = float(train_back)
+    out["train_back"] = 0.0 if train_back is None else float(train_back)
     if track.window is not None:
         w = track.window
         out["window"] = {"ahead": float(w.ahead), "behind": float(w.behind), "slack": float(w.slack)}

@@ -68,7 +68,7 @@ class Case:
             )
         if self.n_steps < 100:
             out.append(f"the run has only {self.n_steps} time steps")
-        if self.output.field_every > self.n_steps:
+        if self.output.field_every > self.n_steps and self.track.window is None:
             out.append(f"output.field_every = {self.output.field_every} is larger than the run's {self.n_steps} time steps: only the whole-track state at t = 0 is recorded")
         on = np.flatnonzero(self.train.wheelset_positions(0.0) > 0.0)
         if len(on) and not self.static_start:
@@ -217,6 +217,13 @@ class Case:
                 raise CaseError(f"output.supports[{i}]", x, "applies to the discrete track model only (a Winkler track has no supports); use output.sections")
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.supports[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
+        layers = self.track.end_condition == "absorbing" or self.track.window is not None
+        if layers and self.solver.scheme == "zhai" and self.track.absorbing.retardation:
+            raise CaseError(
+                "track.absorbing.retardation",
+                self.track.absorbing.retardation,
+                "makes Zhai's explicit scheme unstable at any practical time step (stiffness-proportional damping); leave it out (the layers then damp by their dashpot alone) or use an implicit solver.scheme",
+            )
         if self.track.window is not None and self.output.field_every > 0 and "field_every" not in getattr(self.output, "_derived_fields", ()):
             raise CaseError(
                 "output.field_every",

@@ -105,7 +105,7 @@ def core_problem(case: Case, initial_state: InitialState | None = None, laws=Non
     train_back = float(np.min(case.train.wheelset_positions(0.0)))
     n_t = assemble_track(case.track, train_back).n_dof if track_state else 0
     return dict(
-        track=core_track(case.track, train_back),
+        track=core_track(case.track, train_back, explicit=case.solver.scheme == "zhai"),
         vehicles={
             "block_sizes": [int(b) for b in layout.block_sizes],
             "mass": _blocks(layout, 0),

@@ -99,8 +99,9 @@ class Absorbing:
     up to ``dashpot`` and ``retardation`` at its outer end (clamped). Left out, they follow
     from the track: ``dashpot = 0.8 m omega_0`` and ``retardation = 0.3 / omega_0``, with
     ``omega_0 = sqrt(k / m)`` the cut-off frequency of the softest foundation along the line
-    (docs/choices.md: measured reflection below 1e-5 of the energy from 1.05 to 12 times the
-    cut-off frequency)."""
+    (docs/choices.md: measured reflection below 3e-6 of the energy from 1.05 to 12 times the
+    cut-off frequency); with Zhai's explicit scheme ``dashpot = 2.4 m omega_0`` and no
+    retardation (below 3e-4)."""
 
     length: float = param(20.0, unit="m", doc="length of each absorbing layer", check=positive, plausible=(5.0, 200.0))
     dashpot: float | None = param(None, unit="N s/m^2", doc="dashpot per unit length at the layer's outer end (default from the foundation)", check=nonnegative)
@@ -109,10 +110,12 @@ class Absorbing:
 
 @dataclass(frozen=True)
 class Window:
-    """A co-moving window: only ``behind`` metres behind the last wheelset to ``ahead``
-    metres in front of the first are modelled, with absorbing layers at both ends (the
-    ``track.absorbing`` settings); the window moves forward by ``slack`` metres at a time,
-    its new elements read from the line definition at their positions."""
+    """A co-moving window: only the line from ``behind`` metres behind the last wheelset to
+    between ``ahead`` and ``ahead + slack`` metres in front of the first is modelled, with
+    absorbing layers (the ``track.absorbing`` settings) at the window's ends inside the line (at
+    a clamped or pinned line end the line's own end condition); the window moves forward by at
+    least ``slack`` metres at a time, its new elements read from the line definition at their
+    positions."""
 
     ahead: float = param(30.0, unit="m", doc="length of line modelled in front of the first wheelset", check=positive, plausible=(5.0, 1000.0))
     behind: float = param(30.0, unit="m", doc="length of line modelled behind the last wheelset", check=positive, plausible=(5.0, 1000.0))
@@ -167,12 +170,18 @@ class Track:
         """The unit the core meshes parts of the line in: an element, or a support spacing."""
         return self.supports.spacing if self.model == "discrete" else self.element_length
 
-    def layer_damping(self) -> tuple[float, float]:
-        """The absorbing layers' dashpot [N s/m^2] and retardation [s] at their outer ends."""
-        k = min(s.stiffness for s in self.equivalent_foundation)
-        w0 = float(np.sqrt(max(k, 1.0) / self.mass_per_length))
-        a = self.absorbing
-        return (0.8 * self.mass_per_length * w0 if a.dashpot is None else a.dashpot, 0.3 / w0 if a.retardation is None else a.retardation)
+    def layer_damping(self, explicit: bool = False) -> tuple[float, float]:
+        """The absorbing layers' dashpot [N s/m^2] and retardation [s] at their outer ends.
+        For an explicit scheme (``explicit``: Zhai's) the layers damp by their dashpot alone,
+        three times as strong: a retardation there would make the scheme unstable at any
+        practical time step (docs/choices.md)."""
+        positive = [s.stiffness for s in self.equivalent_foundation if s.stiffness > 0]
+        # the cut-off of the softest foundation (a line without one: 20 Hz)
+        w0 = max(float(np.sqrt(min(positive) / self.mass_per_length)) if positive else 0.0, 2 * np.pi * 20.0)
+        a, m = self.absorbing, self.mass_per_length
+        if explicit:
+            return (2.4 * m * w0 if a.dashpot is None else a.dashpot, 0.0 if a.retardation is None else a.retardation)
+        return (0.8 * m * w0 if a.dashpot is None else a.dashpot, 0.3 / w0 if a.retardation is None else a.retardation)
 
     def with_foundation(self, *segments: FoundationSegment) -> "Track":
         """A copy of this track with other foundation segments."""

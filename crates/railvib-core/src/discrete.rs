@@ -385,6 +385,9 @@ impl TrackModel for DiscreteTrack {
     fn hanging(&self) -> &[usize] {
         &self.hanging
     }
+    fn line_support_gap(&self, g: usize) -> f64 {
+        self.spec.supports.get(g).map_or(0.0, |s| s.gap)
+    }
 }
 
 #[cfg(test)]

@@ -132,8 +132,9 @@ impl Problem {
             return Err(CoreError::input("output.every", "must be at least 1".into()));
         }
         let (x0, x1) = t.line().extent();
+        let tol = 1e-9 * x1.abs().max(1.0); // the last node is n (L / n), to round-off
         for (name, xs) in [("output.sections", &o.sections), ("output.fatigue_sections", &o.fatigue_sections)] {
-            if let Some(&x) = xs.iter().find(|&&x| !(x >= x0 && x <= x1)) {
+            if let Some(&x) = xs.iter().find(|&&x| !(x >= x0 - tol && x <= x1 + tol)) {
                 return Err(CoreError::input(name, format!("section {x} m is outside the track [{x0}, {x1}] m")));
             }
         }

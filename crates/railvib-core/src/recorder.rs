@@ -259,15 +259,23 @@ impl Recorder {
             events: Vec::new(),
             stats: RunStats::default(),
         };
-        rec.retarget(problem);
+        rec.retarget(problem, 0.0);
         rec
     }
 
-    /// Point the recorder at the problem's current track model (after a window's shift): the
-    /// sections' rail points and nodes, and the model's nodes and supports on the line.
-    pub fn retarget(&mut self, p: &Problem) {
+    /// Point the recorder at the problem's current track model (after a window's move at time
+    /// `time`): the sections' rail points and nodes, the model's nodes and supports on the line;
+    /// a hanging sleeper left behind with its gap closed ends its closure there.
+    pub fn retarget(&mut self, p: &Problem, time: f64) {
         let t = p.track.as_ref();
         self.line = t.line();
+        let (k0, k1, g0) = self.line.support_overlap(t.supports().len());
+        for g in 0..self.gap_closed.len() {
+            if self.gap_closed[g] && !(g0..g0 + (k1 - k0)).contains(&g) {
+                self.gap_events.push((g, self.gap_close_time[g], time, true));
+                self.gap_closed[g] = false;
+            }
+        }
         self.n_nodes = t.node_positions().len();
         self.nodal.resize(self.n_nodes, 0.0);
         self.section_points = p.output.sections.iter().map(|&x| t.rail_point(x)).collect();
@@ -423,13 +431,13 @@ impl Recorder {
         let n_rs = p.output.supports.len();
         for (c, &g) in p.output.supports.iter().enumerate() {
             let k = r * n_rs + c;
-            // the line's support g in the model (outside the window: at rest, bonded)
+            // the line's support g in the model (outside the window: at rest, a gap open)
             let local = g as i64 - self.line.support_offset;
             let Some(sup) = usize::try_from(local).ok().and_then(|i| p.track.supports().get(i).map(|s| (i, s))) else {
                 for slot in [SUP_PAD, SUP_BALLAST, SUP_U, SUP_A] {
                     self.h[slot].2[k] = 0.0;
                 }
-                self.h[SUP_CLOSED].2[k] = 1.0;
+                self.h[SUP_CLOSED].2[k] = (p.track.line_support_gap(g) == 0.0) as u8 as f64;
                 continue;
             };
             let (i, sup) = sup;

@@ -24,9 +24,11 @@ pub fn hermite(xi: f64, l: f64) -> Shape {
 /// `Some((element, xi))` for `0 <= x <= n_elements*l`, `None` off the mesh.
 pub fn locate(x: f64, l: f64, n_elements: usize) -> Option<(usize, f64)> {
     let total = l * n_elements as f64;
-    if !(x >= 0.0 && x <= total) {
+    let tol = 1e-9 * l; // a point at the track's end, to round-off of n (L / n), is on it
+    if !(x >= -tol && x <= total + tol) {
         return None;
     }
+    let x = x.clamp(0.0, total);
     let e = ((x / l).floor() as usize).min(n_elements - 1);
     let xi = ((x - e as f64 * l) / l).clamp(0.0, 1.0);
     Some((e, xi))

@@ -221,6 +221,10 @@ pub trait TrackModel: Send + Sync {
     fn supports(&self) -> &[Support] {
         &[]
     }
+    /// The gap of the line's support `g` (0 on a continuous foundation), inside the model or not.
+    fn line_support_gap(&self, _g: usize) -> f64 {
+        0.0
+    }
     /// Indices of the supports with a one-sided (hanging) sleeper–ballast contact; their
     /// forces are not in the matrices but solved with the wheel contacts.
     fn hanging(&self) -> &[usize] {

@@ -106,16 +106,30 @@ pub fn whole_part(line: &dyn LineModel, ends: &Ends, x_back: f64) -> MeshPart {
 
 /// The window's part for a train from `x_back` to `x_front` [m]: the cells from `behind` the
 /// last wheelset to `ahead + slack` past the first, with layers at the window's ends. At a
-/// clamped or pinned end of the line the window is clipped (no layer there); beyond an
-/// absorbing end the line goes on (its end properties) and so does the window.
+/// clamped or pinned end of the line the window is clipped where its layer would reach the end
+/// (no layer there: the line's own end condition); beyond an absorbing end the line goes on (its
+/// end properties) and so does the window. The undamped part has at least two cells (a train
+/// still far before a clamped line's start meets a short window at x = 0).
 pub fn window_part(line: &dyn LineModel, ends: &Ends, w: &Window, x_back: f64, x_front: f64) -> MeshPart {
-    let (h, n, layer) = (line.cell_length(), line.cells() as i64, ends.layer);
-    let lo = ((x_back - w.behind) / h).floor() as i64;
-    let hi = ((x_front + w.ahead + w.slack) / h).ceil() as i64;
+    let (h, n, layer) = (line.cell_length(), line.cells() as i64, ends.layer as i64);
+    let cell = |x: f64, up: bool| {
+        let c = if up { (x / h).ceil() } else { (x / h).floor() };
+        c.clamp(-1e15, 1e15) as i64
+    };
     let clip = !ends.absorbing;
-    let (first, left) = if clip && lo <= 0 { (0, 0) } else { (lo - layer as i64, layer) };
-    let (end, right) = if clip && hi >= n { (n, 0) } else { (hi + layer as i64, layer) };
-    MeshPart { first, count: (end - first) as usize, layers: [left, right], damping: ends.damping }
+    if clip && n <= 4 {
+        return MeshPart::whole(n as usize); // a line this short is its own window
+    }
+    let mut lo = cell(x_back - w.behind, false);
+    let mut hi = cell(x_front + w.ahead + w.slack, true).max(lo + 2);
+    if clip {
+        // the undamped part inside the line, at least two cells of it
+        lo = lo.clamp(0, n - 2);
+        hi = hi.clamp(lo + 2, n);
+    }
+    let (first, left) = if clip && lo - layer <= 0 { (0, 0) } else { (lo - layer, layer) };
+    let (end, right) = if clip && hi + layer >= n { (n, 0) } else { (hi + layer, layer) };
+    MeshPart { first, count: (end - first) as usize, layers: [left as usize, right as usize], damping: ends.damping }
 }
 
 /// Carry the state of `old`'s DOFs over to `new`'s by their keys: the same value where a DOF
@@ -193,7 +207,7 @@ pub fn simulate_window(mut problem: Problem, line: &dyn LineModel, ends: &Ends, 
         let next = line.build(part)?;
         carry_state(&mut state, &*problem.track, &*next);
         problem.track = next;
-        recorder.retarget(&problem);
+        recorder.retarget(&problem, state.time);
         dofs_max = dofs_max.max(problem.track.n_dof());
         shifts += 1;
     }
@@ -223,12 +237,20 @@ mod tests {
         // inside the line: behind 5 m of the last wheel to 15 m past the first, layers at both ends
         let p = window_part(&l, &clamped, &w, 40.0, 50.0);
         assert_eq!((p.first, p.count, p.layers), (70 - 8, 130 - 70 + 16, [8, 8]));
-        // at the line's start: clipped, no layer there
+        // at the line's start: clipped, no layer there; also where only the layer would reach it
         let p = window_part(&l, &clamped, &w, -20.0, 2.0);
         assert_eq!((p.first, p.layers), (0, [0, 8]));
+        assert_eq!(window_part(&l, &clamped, &w, 8.0, 20.0).first, 0);
         // past the line's end likewise
         let p = window_part(&l, &clamped, &w, 80.0, 95.0);
         assert_eq!((p.first + p.count as i64, p.layers), (200, [8, 0]));
+        assert_eq!(window_part(&l, &clamped, &w, 60.0, 82.0).layers, [8, 0]);
+        // a train far before the line: a short window at its start; far past it, at its end
+        for (back, front) in [(-400.0, -330.0), (-60.0, -40.0), (330.0, 400.0)] {
+            let p = window_part(&l, &clamped, &w, back, front);
+            assert!(p.first >= 0 && p.first + p.count as i64 <= 200 && p.count >= 2 + p.layers[0] + p.layers[1], "{back} {front}: {p:?}");
+            assert!(l.build(p).is_ok());
+        }
         // an absorbing line goes on: nothing is clipped
         let absorbing = Ends { absorbing: true, ..clamped };
         let p = window_part(&l, &absorbing, &w, -20.0, 2.0);

@@ -229,7 +229,7 @@ fn window_of(d: &Bound<'_, PyDict>) -> PyResult<Option<Window>> {
 /// The track model of a whole line (with its absorbing layers, if any).
 fn track_of(d: &Bound<'_, PyDict>) -> PyResult<AnyTrack> {
     let line = line_of(d)?;
-    // the train's last wheelset at t = 0 (a track model for tests and modal analysis: none)
+    // the train's last wheelset at t = 0 (with absorbing ends the model reaches under it)
     let x_back: f64 = d.get_item("train_back")?.map(|v| v.extract()).transpose()?.unwrap_or(0.0);
     let part = whole_part(line.model(), &ends_of(d)?, x_back);
     line.assemble(part)
