@@ -144,3 +144,15 @@ def test_window_input_that_cannot_work_is_refused_by_name():
         warnings.simplefilter("ignore")
         r = railvib.simulate(dataclasses.replace(full, solver=dataclasses.replace(full.solver, end_time=0.05)))
     assert r.track_state_displacement.shape[0] == 0
+
+
+@pytest.mark.parametrize("start", [-150.0, -8.0])
+def test_a_train_starting_before_a_clamped_line_meets_the_window_at_its_start(start):
+    """The train still far before the line (on rigid track): the window waits at x = 0 with at
+    least two cells, and the run equals the full one."""
+    c = railvib.example_case("stiffness-step").with_overrides({"output.field_every": 0, "train.start_position": start, "solver.end_time": (100.0 - start) / 60.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        full, win = railvib.simulate(c), railvib.simulate(windowed(c))
+    assert np.abs(win.contact_force - full.contact_force).max() < 1e-9 * full.static_load.max()
+    assert win.window_shifts >= 2
