@@ -97,7 +97,7 @@ def _ends(t) -> str:
         ends = f"with rigid track beyond its {t.end_condition} ends"
     if t.window is not None:
         w = t.window
-        ends += f", modelled on a co-moving window from {w.behind:g} m behind the train to {w.ahead:g} m ahead of it"
+        ends += f", modelled on a co-moving window from {w.behind:g} m behind the train to {w.ahead:g}-{w.ahead + w.slack:g} m ahead of it"
     return ends
 
 
