@@ -28,6 +28,21 @@ pub struct TrainMotion {
     pub lead_start: f64,
 }
 
+impl TrainMotion {
+    /// Position of a wheel `offset` behind the leading wheelset at time `t` [m] (the one place
+    /// that says where a wheel is).
+    #[inline]
+    pub fn position(&self, offset: f64, t: f64) -> f64 {
+        self.lead_start + self.speed * t - offset
+    }
+
+    /// Positions of the last and the first of the wheels at `offsets` at time `t` [m]
+    /// (`(inf, -inf)` for none).
+    pub fn extent(&self, offsets: impl IntoIterator<Item = f64>, t: f64) -> (f64, f64) {
+        offsets.into_iter().map(|o| self.position(o, t)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
+    }
+}
+
 /// What a run records.
 #[derive(Clone, Debug)]
 pub struct OutputPlan {
@@ -152,10 +167,10 @@ impl Problem {
         Ok(())
     }
 
-    /// Position of wheel `j` at time `t` [m] (the one place that says where a wheel is).
+    /// Position of wheel `j` at time `t` [m].
     #[inline]
     pub fn wheel_position(&self, j: usize, t: f64) -> f64 {
-        self.motion.lead_start + self.motion.speed * t - self.wheels[j].offset
+        self.motion.position(self.wheels[j].offset, t)
     }
 
     /// Where every wheel acts on the rail at time `t`.

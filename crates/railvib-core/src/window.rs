@@ -17,7 +17,7 @@ use crate::absorbing::{LayerDamping, MeshPart};
 use crate::discrete::{DiscreteSpec, DiscreteTrack};
 use crate::driver::{advance, Hooks};
 use crate::integrator::Integrator;
-use crate::problem::Problem;
+use crate::problem::{Problem, TrainMotion};
 use crate::recorder::{Output, Recorder};
 use crate::state::{InitialState, State};
 use crate::track::{DofKey, TrackModel};
@@ -155,14 +155,12 @@ pub fn carry_state(state: &mut State, old: &dyn TrackModel, new: &dyn TrackModel
 
 /// Positions of the last and the first wheelset at time `t`.
 fn train_extent(problem: &Problem, t: f64) -> (f64, f64) {
-    let xs = (0..problem.wheels.len()).map(|j| problem.wheel_position(j, t));
-    xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
+    problem.motion.extent(problem.wheels.iter().map(|w| w.offset), t)
 }
 
-/// The window's first part, for a problem's train at t = 0.
-pub fn first_window_part(line: &dyn LineModel, ends: &Ends, w: &Window, problem_wheels: &[f64], lead_start: f64) -> MeshPart {
-    let back = problem_wheels.iter().map(|o| lead_start - o).fold(f64::INFINITY, f64::min);
-    let front = problem_wheels.iter().map(|o| lead_start - o).fold(f64::NEG_INFINITY, f64::max);
+/// The window's first part, for a train of wheels at `offsets` at t = 0.
+pub fn first_window_part(line: &dyn LineModel, ends: &Ends, w: &Window, motion: &TrainMotion, offsets: &[f64]) -> MeshPart {
+    let (back, front) = motion.extent(offsets.iter().copied(), 0.0);
     window_part(line, ends, w, back, front)
 }
 

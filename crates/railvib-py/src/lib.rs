@@ -351,8 +351,8 @@ fn simulate<'py>(
     let scheme = integrator_of(&integrator, dt)?;
     let train = TrainMotion { speed: field(&motion, "motion", "speed")?, lead_start: field(&motion, "motion", "start_position")? };
     let part = match &window {
-        Some(w) => first_window_part(line.model(), &ends, w, &offsets, train.lead_start),
-        None => whole_part(line.model(), &ends, offsets.iter().map(|o| train.lead_start - o).fold(f64::INFINITY, f64::min)),
+        Some(w) => first_window_part(line.model(), &ends, w, &train, &offsets),
+        None => whole_part(line.model(), &ends, train.extent(offsets.iter().copied(), 0.0).0),
     };
     let beam = line.assemble(part)?;
     let mut problem = Problem::new(beam.boxed(), veh, ws, train, plan, settings, n_steps).map_err(to_py)?;
