@@ -29,6 +29,36 @@ fn tiny_problem(n_steps: usize) -> Problem {
     Problem::new(Box::new(track), vehicles, wheels, TrainMotion { speed: 15.0, lead_start: -0.1 }, output, solver, n_steps).unwrap()
 }
 
+/// The dense track matrices with the wheel appended (unknowns `[track DOFs..., wheel]`, the
+/// wheel's mass `M_W`) and the contact spring and damper written into K and C at the wheel's
+/// interpolation vector `nv` (and its slope `dnv`), for a wheel moving at `v`:
+/// R - Q = k (V - N.w) + d (V' - N.w' - v N'.w), on the rail +N (R - Q), on the wheel -(R - Q).
+fn track_and_wheel(t: &dyn TrackModel, nv: &[f64], dnv: &[f64], v: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let nt = t.n_dof();
+    let n = nt + 1;
+    let (mut mm, mut cc, mut kk) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+    for i in 0..nt {
+        for j in 0..nt {
+            mm[i * n + j] = t.mass().get(i, j);
+            cc[i * n + j] = t.damping().get(i, j);
+            kk[i * n + j] = t.stiffness().get(i, j);
+        }
+    }
+    mm[n * n - 1] = M_W;
+    let mut g = vec![0.0; n];
+    for i in 0..nt {
+        g[i] = -nv[i];
+    }
+    g[nt] = 1.0;
+    for a in 0..n {
+        for b in 0..n {
+            kk[a * n + b] += g[a] * (K_C * g[b] - D_C * v * if b < nt { dnv[b] } else { 0.0 });
+            cc[a * n + b] += g[a] * D_C * g[b];
+        }
+    }
+    (mm, cc, kk)
+}
+
 /// The same model as one dense system per step: unknowns `[track DOFs..., wheel]`, the
 /// contact spring and damper written into K and C at the wheel's position, and the α-family
 /// equilibrium `(1-am) M a1 + am M a0 + (1-af)(C1 v1 + K1 u1) + af (C0 v0 + K0 u0) = (1-af) F1 + af F0`.
@@ -53,27 +83,7 @@ fn dense_reference(p: &Problem, dt: f64, set: &AlphaSet) -> Vec<f64> {
                 }
             }
         }
-        let (mut mm, mut cc, mut kk) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
-        for i in 0..nt {
-            for j in 0..nt {
-                mm[i * n + j] = t.mass().get(i, j);
-                cc[i * n + j] = t.damping().get(i, j);
-                kk[i * n + j] = t.stiffness().get(i, j);
-            }
-        }
-        mm[n * n - 1] = M_W;
-        // R - Q = k (V - N.w) + d (V' - N.w' - v N'.w): on the rail +N (R - Q), on the wheel -(R - Q)
-        let mut g = vec![0.0; n];
-        for i in 0..nt {
-            g[i] = -nv[i];
-        }
-        g[nt] = 1.0;
-        for a in 0..n {
-            for b in 0..n {
-                kk[a * n + b] += g[a] * (K_C * g[b] - D_C * v * if b < nt { dnv[b] } else { 0.0 });
-                cc[a * n + b] += g[a] * D_C * g[b];
-            }
-        }
+        let (mm, cc, kk) = track_and_wheel(t, &nv, &dnv, v);
         // the rail profile under the wheel enters as a force: f_r = -(k r + d v r'), on the
         // rail +N f_r, on the wheel -f_r
         let (r, dr) = p.excitation.profile(0, s, time);
@@ -350,26 +360,7 @@ fn dense_discrete_reference(p: &Problem, dt: f64) -> (Vec<f64>, Vec<f64>) {
             nv[pt.dofs[k]] += pt.n[k];
             dnv[pt.dofs[k]] += pt.dn[k];
         }
-        let (mut mm, mut cc, mut kk) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
-        for i in 0..nt {
-            for j in 0..nt {
-                mm[i * n + j] = t.mass().get(i, j);
-                cc[i * n + j] = t.damping().get(i, j);
-                kk[i * n + j] = t.stiffness().get(i, j);
-            }
-        }
-        mm[n * n - 1] = M_W;
-        let mut g = vec![0.0; n];
-        for i in 0..nt {
-            g[i] = -nv[i];
-        }
-        g[nt] = 1.0;
-        for a in 0..n {
-            for b in 0..n {
-                kk[a * n + b] += g[a] * (K_C * g[b] - D_C * v * if b < nt { dnv[b] } else { 0.0 });
-                cc[a * n + b] += g[a] * D_C * g[b];
-            }
-        }
+        let (mm, mut cc, mut kk) = track_and_wheel(t, &nv, &dnv, v);
         let mut f: Vec<f64> = (0..n).map(|i| q * nv[i]).collect();
         if closed {
             // F = kb (D u - gap) + cb D u' acts as -D^T F on the track
