@@ -26,7 +26,7 @@ HALF_BANDWIDTH = 3
 def core_track(track: Track, train_back: float | None = None, explicit: bool = False) -> dict:
     """The named structure the core takes for a track. With absorbing ends the model goes on
     beyond x = 0 under a train standing there: ``train_back`` is its last wheelset's position at
-    t = 0 (None: no train). ``explicit``: the run uses an explicit scheme (the layers' damping,
+    t = 0 (None: taken as 0, a train starting at the line's start). ``explicit``: the run uses an explicit scheme (the layers' damping,
     :meth:`Track.layer_damping`)."""
     out = {
         "model": track.model,
@@ -39,7 +39,7 @@ def core_track(track: Track, train_back: float | None = None, explicit: bool = F
         "rotary_inertia": float(track.rail.rotary_inertia),
         "boundary": "clamped" if track.end_condition == "absorbing" else track.end_condition,
     }
-    if track.end_condition == "absorbing" or track.window is not None:
+    if track.has_layers:
         dashpot, retardation = track.layer_damping(explicit)
         out["absorbing"] = {
             "line_ends": track.end_condition == "absorbing",

@@ -173,7 +173,7 @@ class Case:
         track) rather than with the track at rest and the loads applied at t = 0: with absorbing
         ends or a window, where the line goes on beyond x = 0 and the wheelsets behind it stand
         on the track too."""
-        return self.track.end_condition == "absorbing" or self.track.window is not None
+        return self.track.has_layers
 
     @property
     def end_time(self) -> float:
@@ -217,8 +217,7 @@ class Case:
                 raise CaseError(f"output.supports[{i}]", x, "applies to the discrete track model only (a Winkler track has no supports); use output.sections")
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.supports[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
-        layers = self.track.end_condition == "absorbing" or self.track.window is not None
-        if layers and self.solver.scheme == "zhai" and self.track.absorbing.retardation:
+        if self.track.has_layers and self.solver.scheme == "zhai" and self.track.absorbing.retardation:
             raise CaseError(
                 "track.absorbing.retardation",
                 self.track.absorbing.retardation,

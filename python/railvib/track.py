@@ -166,6 +166,11 @@ class Track:
         return self.ends if self.ends is not None else self.boundary
 
     @property
+    def has_layers(self) -> bool:
+        """Whether the model has absorbing layers: at absorbing ends or at a window's ends."""
+        return self.end_condition == "absorbing" or self.window is not None
+
+    @property
     def cell_length(self) -> float:
         """The unit the core meshes parts of the line in: an element, or a support spacing."""
         return self.supports.spacing if self.model == "discrete" else self.element_length
@@ -236,8 +241,7 @@ class Track:
                 k._data(f"{path}.irregularity[{i}]")
         if self.ends is not None and self.boundary != "clamped" and self.ends != self.boundary:
             raise CaseError(f"{path}.boundary", self.boundary, f"contradicts track.ends = '{self.ends}'; give track.ends only (track.boundary is its older name)")
-        layers = self.end_condition == "absorbing" or self.window is not None
-        if layers and self.absorbing.length < 2 * self.cell_length - 1e-9:
+        if self.has_layers and self.absorbing.length < 2 * self.cell_length - 1e-9:
             raise CaseError(f"{path}.absorbing.length", self.absorbing.length, f"must span at least two cells of {self.cell_length:g} m (the mesh's elements, or a discrete track's support spacings)")
         if self.window is not None and self.window.slack < self.cell_length - 1e-9:
             raise CaseError(f"{path}.window.slack", self.window.slack, f"must be at least one cell ({self.cell_length:g} m: an element, or a discrete track's support spacing)")
