@@ -243,10 +243,18 @@ def main():
     rows.extend(integrator_rows(base, args.repeat))
     rows.extend(track_model_rows(args.repeat))
     irregular = base.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "min_wavelength": 1.5, "max_wavelength": 50.0}, "contact.one_sided": True})
-    for label, case in (("smooth, one-sided", base.with_overrides({"contact.one_sided": True})), ("FRA 4 irregularity, one-sided", irregular)):
+    flat = base.with_overrides({"train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 1, "length": 0.05}], "contact.one_sided": True})
+    excitation_prep = {}
+    for label, case in (("smooth, one-sided", base.with_overrides({"contact.one_sided": True})), ("FRA 4 irregularity, one-sided", irregular), ("50 mm wheel flat, one-sided", flat)):
         r = row(f"excitation: {label}", case, args.repeat)
         r["group"] = "excitation"
         rows.append(r)
+        from railvib.irregularity import core_excitation
+
+        t0 = time.perf_counter()
+        for _ in range(args.repeat):
+            core_excitation(case)
+        excitation_prep[label] = (time.perf_counter() - t0) / args.repeat
     mc_seconds = None
     if not args.quick:
         from railvib.sweep import parse_vary, run_sweep
@@ -272,6 +280,8 @@ def main():
     print("-" * len(head))
     for r in rows:
         print(f"{r['case']:28s} {r['law']:34s} {r['n_dof']:6d} {r['n_wheelsets']:6d} {r['n_steps']:6d} {r['solver_s']:9.4f} {r['us_per_step']:9.2f} {r['us_per_dof_step']:12.4f} {r['newton_iterations_per_step']:7.2f}")
+    for label, t in excitation_prep.items():
+        print(f"excitation {label}: profiles prepared in Python in {t:.4f} s (support function, rolling-circle envelope, random profile)")
     print(f"reference case, whole railvib.simulate (assembly included): {whole:.4f} s; plain C kernel of the minimum per-step work: {kernel:.4f} s; ratio {whole / kernel:.2f}")
     if mc_seconds is not None:
         print(f"Monte-Carlo sweep of the reference case over 50 seeds (FRA 4), {os.cpu_count()} threads: {mc_seconds:.1f} s")
@@ -289,7 +299,7 @@ def main():
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "monte_carlo_50_seeds_s": mc_seconds, "peak_memory_mb": memory, "cli_run_s": cli, "window": window, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
+    out.write_text(json.dumps({"rows": rows, "whole_simulate_s": whole, "c_kernel_s": kernel, "simulate_to_kernel": whole / kernel, "assembly_s": {str(k): v for k, v in assembly.items()}, "monte_carlo_50_seeds_s": mc_seconds, "peak_memory_mb": memory, "cli_run_s": cli, "excitation_prep_s": excitation_prep, "window": window, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2))
     print(f"wrote {out}")
 
 

@@ -306,3 +306,63 @@ def test_tracks_of_a_few_elements_run(length, boundary, reference_case):
         warnings.simplefilter("ignore", RailvibWarning)
         res = railvib.simulate(case)
     assert np.isfinite(res.contact_force).all() and np.isfinite(res.bending_moment_max).all()
+
+
+# defect, wheel-defect and irregularity sizes: refused where they cannot be, warned where they
+# look like a unit slip (mm typed as m, m typed as mm) or do nothing
+FLAT = {"kind": "wheel-flat", "wheelset": 1, "length": 0.05}
+EXCITATION_REFUSED = [
+    ({"track.irregularity": {"kind": "harmonic", "amplitude": 1e-3, "wavelength": 5.0, "start": 40.0, "end": 20.0}}, "track.irregularity[0].end"),
+    ({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "max_wavelength": 1e9}}, "track.irregularity[0].max_wavelength"),
+    ({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "max_wavelength": 1e7}}, "track.irregularity[0].max_wavelength"),
+    ({"train.wheel_defects": [{**FLAT, "depth": 1e-3}]}, "train.wheel_defects[0].depth"),
+    ({"train.wheel_defects": [{**FLAT, "length": 0.95}]}, "train.wheel_defects[0].length"),
+    ({"train.wheel_defects": [{**FLAT, "geometry": "worn", "depth": 0.5}]}, "train.wheel_defects[0].depth"),
+    ({"train.wheel_defects": [{"kind": "out-of-round", "wheelset": 1, "order": 10**6, "amplitude": 1e-5}]}, "train.wheel_defects[0].order"),
+    ({"train.wheel_defects": [{"kind": "out-of-round", "wheelset": 1, "order": 3, "amplitude": 1.0}]}, "train.wheel_defects[0].amplitude"),
+    ({"train.wheel_defects": [{"kind": "profile", "wheelset": 1, "file": "/no/such/wheel.csv"}]}, "train.wheel_defects[0].file"),
+    ({"train.wheel_defects": [{**FLAT, "length": 50.0}]}, "train.wheel_defects[0].length"),
+]
+
+
+@pytest.mark.parametrize("overrides, field", EXCITATION_REFUSED)
+def test_impossible_excitation_sizes_are_refused_by_name(overrides, field, reference_case):
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides(overrides)
+    assert err.value.field == field, str(err.value)
+
+
+EXCITATION_SUSPICIOUS = [
+    ({"track.defects": [{"kind": "dipped-joint", "position": 30.0, "depth": 2.0, "length": 1.0}]}, "track.defects[0].depth"),
+    ({"track.defects": [{"kind": "dipped-joint", "position": 30.0, "depth": 3e-3, "length": 500.0}]}, "track.defects[0].length"),
+    ({"track.defects": [{"kind": "squat", "position": 30.0, "depth": 0.5, "length": 0.04}]}, "track.defects[0].depth"),
+    ({"track.defects": [{"kind": "squat", "position": 30.0, "depth": 5e-4, "length": 40.0}]}, "track.defects[0].length"),
+    ({"track.defects": [{"kind": "joint-step", "position": 30.0, "height": 2.0}]}, "track.defects[0].height"),
+    ({"track.defects": [{"kind": "squat", "position": 400.0, "depth": 5e-4, "length": 0.04}]}, "wholly off the line"),
+    ({"track.irregularity": {"kind": "harmonic", "amplitude": 5.0, "wavelength": 10.0}}, "track.irregularity[0].amplitude"),
+    ({"track.irregularity": {"kind": "harmonic", "amplitude": 1e-3, "wavelength": 10.0, "start": 200.0, "end": 300.0}}, "wholly off the line"),
+    ({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "min_wavelength": 1000.0, "max_wavelength": 5000.0}}, "track.irregularity[0].min_wavelength"),
+    ({"train.wheel_defects": [{**FLAT, "length": 0.9}]}, "train.wheel_defects[0].length"),
+    ({"train.wheel_defects": [{**FLAT, "length": 50e-6}]}, "train.wheel_defects[0].length"),
+    ({"train.wheel_defects": [{**FLAT, "geometry": "worn", "depth": 0.1}]}, "train.wheel_defects[0].depth"),
+    ({"train.wheel_defects": [{"kind": "out-of-round", "wheelset": 1, "order": 20, "amplitude": 0.1}]}, "train.wheel_defects[0].amplitude"),
+    ({"train.wheel_defects": [{"kind": "out-of-round", "wheelset": 1, "order": 1000, "amplitude": 1e-6}]}, "train.wheel_defects[0].order"),
+]
+
+
+@pytest.mark.parametrize("overrides, phrase", EXCITATION_SUSPICIOUS)
+def test_suspicious_excitation_sizes_are_warned_about_by_name(overrides, phrase, reference_case):
+    case = reference_case.with_overrides(overrides)
+    assert any(phrase in w for w in case.warnings()), case.warnings()
+
+
+def test_a_measured_profile_in_mm_is_warned_about(tmp_path, reference_case):
+    xs = [1000.0 * i for i in range(0, 101)]  # x in mm
+    f = tmp_path / "mm.csv"
+    f.write_text("\n".join(f"{x:g},{1e-3 * (i % 3):g}" for i, x in enumerate(xs)))
+    case = reference_case.with_overrides({"track.irregularity": {"kind": "profile", "file": str(f)}})
+    assert any("x in mm?" in w for w in case.warnings()), case.warnings()
+    g = tmp_path / "rmm.csv"
+    g.write_text("\n".join(f"{0.5 * i:g},{2.0 * (i % 3):g}" for i in range(200)))  # r in mm
+    case = reference_case.with_overrides({"track.irregularity": {"kind": "profile", "file": str(g)}})
+    assert any("r in mm?" in w for w in case.warnings()), case.warnings()

@@ -122,7 +122,8 @@ def test_readme_railvib_commands_run(tmp_path):
 
 def test_examples_run(tmp_path):
     for script in sorted((ROOT / "examples").glob("*.py")):
-        proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+        quick = ["--quick"] if '"--quick"' in script.read_text() else []  # a sweep's small version
+        proc = subprocess.run([sys.executable, str(script), *quick], cwd=tmp_path, capture_output=True, text=True, timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
         assert proc.returncode == 0, f"{script.name}:\n{proc.stdout}\n{proc.stderr}"
 
 

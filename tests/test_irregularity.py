@@ -103,28 +103,23 @@ def test_every_law_takes_the_excitation(law, one_sided):
     assert np.abs(res.irregularity_under_wheel[steady, 0]).max() == pytest.approx(2e-5, rel=1e-3)
 
 
-def test_a_wheel_flat_at_low_speed_follows_the_flat_and_at_speed_loses_contact(reference_case):
-    """At 2 m/s on one-sided contact the wheel centre drops by the flat's depth profile, R (1 -
-    cos theta0 / cos phi); at 30 m/s the wheel leaves the rail at the flat and lands again."""
+def test_a_wheel_flat_meets_the_rail_where_it_is_and_at_speed_loses_contact(reference_case):
+    """At 2 m/s the deepest drop under the wheel is the flat's depth, R - sqrt(R^2 - L^2/4), after
+    the wheel turned 60 degrees; at 30 m/s the wheel leaves the rail at the flat and lands again.
+    (The drop's shape against the wheel's outline: tests/test_wheel_rail_geometry.py.)"""
     radius, length = 0.46, 0.05
     base = reference_case.with_overrides({"contact.one_sided": True, "train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 1, "length": length, "angle": 60.0}], "output.field_every": 0})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RailvibWarning)
         slow = railvib.simulate(base.with_overrides({"train.speed": 2.0, "solver.end_time": 0.9, "solver.time_step": 2e-5}))
         fast = railvib.simulate(base.with_overrides({"train.speed": 30.0, "solver.end_time": 0.4}))
-    depth = radius * (1 - math.cos(length / (2 * radius)))
+    depth = radius - math.sqrt(radius**2 - (length / 2) ** 2)
     irr = slow.irregularity_under_wheel[:, 0]
-    assert irr.max() == pytest.approx(depth, rel=1e-2)
+    assert irr.max() == pytest.approx(depth, rel=1e-3)
     # the flat reaches the contact after the wheel turns 60 degrees
     x_flat = slow.wheelset_position[np.argmax(irr), 0] - slow.case.train.start_position
     assert x_flat == pytest.approx(math.radians(60.0) * radius, abs=2e-3)
-    # quasi-static: the wheelset follows the rail surface plus the flat, up to its contact deflection
-    follow = slow.wheelset_displacement[:, 0] - slow.rail_displacement_under_wheel[:, 0]
-    k = slow.contact_stiffness[0]
-    compression = (slow.contact_force[:, 0] - slow.static_load[0]) / k
-    np.testing.assert_allclose(follow - irr, compression, atol=0.03 * depth)
     assert len(fast.events.for_wheelset(1)) >= 1 and fast.events.ended[fast.events.wheelset == 1].all()
-    assert len(slow.events) == 0
 
 
 def test_defects_and_irregularity_keys_are_checked(reference_case):

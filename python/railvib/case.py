@@ -28,6 +28,7 @@ EXAMPLES = {
     "zhai-track": "zhai_track.toml",
     "transition-zone": "transition_zone.toml",
     "long-train": "long_train.toml",
+    "newton-clark": "newton_clark.toml",
 }
 
 
@@ -83,10 +84,19 @@ class Case:
             else:
                 out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
         out.extend(self._element_passing_warnings())
+        out.extend(self.track.excitation_warnings("track", float(self.train.wheelset_positions(0.0).min())))
         size = self.estimated_output_bytes()
         if size > 2e9:
             out.append(f"the result will be about {size / 1e9:.1f} GB; raise output.every, turn output.vehicles off or set output.field_every = 0 to make it smaller")
         return out
+
+    def rail_profile_words(self) -> str:
+        """How the wheels see the rail, in words ("" on a smooth rail)."""
+        if not self.track.irregularity and not self.track.defects:
+            return ""
+        if self.contact.geometric_filter:
+            return "rail profile as the wheels see it: the envelope of the rolling wheel circle (contact.geometric_filter = true)"
+        return "rail profile as laid, not filtered by the wheel's radius (contact.geometric_filter = false)"
 
     def wheel_track_resonance(self, segment: int = 0) -> float | None:
         """Estimated wheel-track resonance [Hz] on a foundation segment: the heaviest wheelset

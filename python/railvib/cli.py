@@ -68,6 +68,9 @@ def _summary(result) -> str:
         ),
         result.contact_loss_summary(),
     ]
+    profile = result.case.rail_profile_words()
+    if profile:
+        lines.insert(1, profile)
     extremes = result.extremes_summary()
     if extremes:
         lines.append(extremes)

@@ -51,6 +51,7 @@ class Contact:
 
     law: str = param("linear-hertz", doc="contact law name (see railvib.contact.CONTACT_LAWS)")
     one_sided: bool = param(False, doc="no tension: the wheel lifts off when the compression would go negative")
+    geometric_filter: bool = param(True, doc="the wheel sees the rail through the envelope its rolling circle traces (it cannot follow dips sharper than its radius); false: the raw profile")
     restitution: float = param(0.93, doc="coefficient of restitution e", check=interval(0.0, 1.0, lo_open=True))
     youngs_modulus: float = param(2.1e11, unit="Pa", doc="Young's modulus of wheel and rail steel", check=positive, plausible=(1.5e11, 2.5e11), slip="GPa typed as Pa?")
     poisson_ratio: float = param(0.3, doc="Poisson's ratio of wheel and rail steel", check=interval(0.0, 0.5, hi_open=True))

@@ -137,6 +137,7 @@ def result_to_dataset(result):
             "newton_max_iterations_per_step": result.newton_max_iterations,
             "contact_fallback_steps": result.fallback_steps,
             "one_sided_contact": int(case.contact.one_sided),
+            "geometric_filter": int(case.contact.geometric_filter),
             "solver_seconds": result.solver_seconds,
             "conventions": "SI units; displacements positive downward; x along the track from the start of the deformable section",
             "reference": "P. Lalewicz, D. Bryja (2021), Visco-elastic contact spring in numerical simulations of train-track system vibrations, DOI 10.35117/A_ENG_21_06_07_03",

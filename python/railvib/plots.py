@@ -127,7 +127,71 @@ def plot_result(ds, out: str | Path) -> list[Path]:
         files.append(_save(fig, d / "track_envelope.png"))
     if ds.sizes.get("support", 0):
         files.append(plot_supports(ds, d / "supports.png"))
+    impact = plot_impact(ds, d / "impact.png")
+    if impact is not None:
+        files.append(impact)
     return files
+
+
+def _impact_source(ds) -> tuple[int, str] | None:
+    """``(wheelset, what)`` of the impact worth a zoom: a wheel defect's wheelset, or the leading
+    wheelset at a rail joint or squat; None without either."""
+    from .case import case_from_toml
+
+    try:
+        case = case_from_toml(ds.attrs["case"], "the result's case")
+    except Exception:
+        return None
+    if case.train.wheel_defects:
+        d = case.train.wheel_defects[0]
+        return d.wheelset, f"{d.KIND} on wheelset {d.wheelset}"
+    if case.track.defects:
+        d = case.track.defects[0]
+        return 1, f"{d.KIND} at x = {d.position:g} m, wheelset 1"
+    return None
+
+
+def plot_impact(ds, path: Path) -> Path | None:
+    """A time zoom on the largest impact of a wheel defect or rail joint: the contact force from
+    5 ms before its peak to 15 ms after (the sharp P1 peak and the slower P2), the static load
+    and zero, and every loss of contact shaded. None when the case has no defect."""
+    src = _impact_source(ds)
+    if src is None or ds.sizes.get("time", 0) < 10:
+        return None
+    wheelset, what = src
+    plt = _plt()
+    t = ds["time"].values
+    f = 1e-3 * ds["contact_force"].sel(wheelset=wheelset).values
+    x = ds["wheelset_position"].sel(wheelset=wheelset).values
+    margin = _end_margin(ds)
+    length = float(ds["node"].values[-1])
+    inside = (x >= margin) & (x <= length - margin)
+    if not inside.any():
+        inside = np.ones_like(x, dtype=bool)
+    k = int(np.flatnonzero(inside)[np.argmax(f[inside])])
+    lo, hi = t[k] - 5e-3, t[k] + 15e-3
+    sel = (t >= lo) & (t <= hi)
+    static = 1e-3 * float(ds["static_load"].sel(wheelset=wheelset))
+    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    ms = 1e3 * (t[sel] - t[k])
+    ax.plot(ms, f[sel], lw=1.0, color="C0", label="contact force")
+    ax.axhline(static, color="0.4", lw=0.8, ls="--", label=f"static load {static:.0f} kN")
+    ax.axhline(0.0, color="k", lw=0.6)
+    lost = False
+    if "event_wheelset" in ds and ds.sizes.get("event", 0):
+        ev_w = ds["event_wheelset"].values
+        for a, b in zip(ds["event_start_time"].values[ev_w == wheelset], ds["event_end_time"].values[ev_w == wheelset]):
+            if b >= lo and a <= hi:
+                ax.axvspan(1e3 * (max(a, lo) - t[k]), 1e3 * (min(b, hi) - t[k]), color="tab:red", alpha=0.18, lw=0, label=None if lost else "contact lost")
+                lost = True
+    ax.annotate(f"peak {f[k]:.0f} kN ({100 * f[k] / static:.0f} % of static)\nat x = {x[k]:.2f} m, t = {t[k]:.4f} s", (0.0, f[k]), xytext=(8, -4), textcoords="offset points", fontsize=8, va="top")
+    ax.set_xlim(1e3 * (lo - t[k]), 1e3 * (hi - t[k]))
+    ax.set_xlabel("time from the peak [ms]")
+    ax.set_ylabel(f"contact force, wheelset {wheelset} [kN]")
+    ax.set_title(f"The largest impact: {what}", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    return _save(fig, path)
 
 
 def _support_zoom(x: np.ndarray, stiffness: np.ndarray, gap: np.ndarray) -> tuple[float, float] | None:

@@ -86,6 +86,7 @@ def model_sentence(case) -> str:
         f"{track}, {t.length:g} m long {_ends(t)}, crossed at {tr.speed:g} m/s "
         f"({3.6 * tr.speed:.0f} km/h) by {n_veh} vehicle(s) with {tr.layout().n_wheelsets} wheelsets on {side} "
         f"'{case.contact.law}' wheel-rail contact, integrated by '{case.solver.scheme}' at dt = {case.solver.time_step:g} s."
+        + (f" The {case.rail_profile_words()}." if case.rail_profile_words() else "")
     )
 
 

@@ -223,8 +223,10 @@ def _input_files_digest(case: Case) -> str:
     import hashlib
 
     from .irregularity import MeasuredProfile
+    from .wheel_defects import WheelProfile
 
     files = [k.file for k in case.track.irregularity if isinstance(k, MeasuredProfile)]
+    files += [d.file for d in case.train.wheel_defects if isinstance(d, WheelProfile)]
     if case.track.supports is not None and case.track.supports.table is not None:
         files.append(case.track.supports.table)
     out = []

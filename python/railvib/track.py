@@ -20,7 +20,7 @@ import numpy as np
 
 from .config import check_tiling, interval, nonnegative, one_of, param, positive, positive_int
 from .errors import ABSENT, CaseError
-from .irregularity import Defect, Irregularity, MeasuredProfile
+from .irregularity import Defect, Irregularity, MeasuredProfile, Psd
 from .supports import Supports
 
 
@@ -235,7 +235,9 @@ class Track:
         if self.model == "winkler" and not self.foundation:
             raise CaseError(f"{path}.foundation", [], "must have at least one segment")
         for i, k in enumerate(self.irregularity):
-            if hasattr(k, "validate"):
+            if isinstance(k, Psd):
+                k.validate(f"{path}.irregularity[{i}]", self.length)
+            elif hasattr(k, "validate"):
                 k.validate(f"{path}.irregularity[{i}]")
             if isinstance(k, MeasuredProfile):
                 k._data(f"{path}.irregularity[{i}]")
@@ -260,6 +262,19 @@ class Track:
             raise CaseError(
                 f"{path}.element_length", self.element_length, f"must equal supports.spacing / supports.elements_per_spacing = {mesh:g} m on a discrete track (or be left out)"
             )
+
+    def excitation_warnings(self, path: str, x_start: float) -> list[str]:
+        """Irregularities and defects that do nothing (wholly off the line the wheels run over,
+        from ``x_start`` to the line's end) and measured profiles that look like a unit slip."""
+        out = []
+        for name, items in (("irregularity", self.irregularity), ("defects", self.defects)):
+            for i, k in enumerate(items):
+                lo, hi = k.reach()
+                if hi < x_start or lo > self.length:
+                    out.append(f"{path}.{name}[{i}] ({k.KIND}) spans [{lo:g}, {hi:g}] m, wholly off the line the wheels run over [{x_start:g}, {self.length:g}] m: it does nothing")
+                if isinstance(k, MeasuredProfile):
+                    out.extend(k.unit_warnings(f"{path}.{name}[{i}]", self.length))
+        return out
 
     def foundation_at(self, x: float) -> FoundationSegment:
         segments = self.equivalent_foundation

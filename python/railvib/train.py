@@ -10,7 +10,7 @@ import numpy as np
 
 from .config import finite, nonnegative, param, positive
 from .errors import ABSENT, CaseError
-from .irregularity import WheelDefect
+from .wheel_defects import WheelDefect
 from .vehicle import Vehicle
 
 
@@ -28,7 +28,7 @@ class Train:
     speed: float = param(unit="m/s", doc="constant train speed v (toward +x)", check=nonnegative, plausible=(0.0, 140.0), slip="km/h typed as m/s? it is {kmh:.0f} km/h")
     vehicles: tuple[Vehicle, ...] = param(doc="vehicles from the front of the train")
     start_position: float = param(0.0, unit="m", doc="position of the leading wheelset at t = 0", check=finite)
-    wheel_defects: tuple[WheelDefect, ...] = param((), doc="wheel flats and out-of-roundness on wheelsets of the train (railvib.irregularity)")
+    wheel_defects: tuple[WheelDefect, ...] = param((), doc="wheel flats, out-of-roundness and measured wheels on wheelsets of the train (railvib.wheel_defects)")
     supercritical: bool = param(False, doc="allow a speed at or above the track's critical speed (a deliberate study of the critical regime)")
     gravity: float = param(9.81, unit="m/s^2", doc="acceleration of gravity g", check=positive, plausible=(9.7, 9.9))
 
@@ -77,6 +77,7 @@ class Train:
                 raise CaseError(p, d.wheelset, f"the train has {layout.n_wheelsets} wheelsets")
             if layout.dofs[d.wheelset - 1] < 0 or not np.isfinite(layout.wheel_radii[d.wheelset - 1]):
                 raise CaseError(p, d.wheelset, "is a prescribed moving load: it has no wheel to carry a defect")
+            d.validate(f"{path}.wheel_defects[{i}]", float(layout.wheel_radii[d.wheelset - 1]))
 
     def wheelset_positions(self, t: float = 0.0) -> np.ndarray:
         """``s_j(t) = start_position + speed t - d_j`` of every wheelset [m] (the core has the same

@@ -4,9 +4,13 @@
 //! contact compression is `g = V - W - r` and its rate `gdot = dV/dt - dW/dt - v dr/dx`.
 //!
 //! Profiles arrive sampled on uniform grids (Python turns spectra, measured profiles and
-//! defect shapes into samples fine enough for them) and are interpolated by cubic Hermite
-//! segments with central-difference slopes (Catmull–Rom): `r` and `r'` are continuous, and
-//! a profile sampled from a cubic is reproduced exactly.
+//! defect shapes into samples fine enough for them, and the rail into the envelope the rolling
+//! wheel traces over it) and are interpolated by cubic Hermite segments. The rail's slopes are
+//! central differences (Catmull–Rom): `r` and `r'` are continuous, and a profile sampled from a
+//! cubic is reproduced exactly. A wheel's profile may come with its exact slopes on both sides
+//! of each sample (the drop of a flatted wheel's centre has a kink where the wheel tips from one
+//! corner of the flat to the other): each segment then uses the right slope at its start and
+//! the left slope at its end, so a kink at a sample is kept sharp.
 
 use crate::CoreError;
 
@@ -24,18 +28,28 @@ pub struct SampledProfile {
 pub struct PeriodicProfile {
     pub period: f64,
     pub values: Vec<f64>,
-    /// The wheel's position at t = 0 [m] (rolled distance is measured from there).
+    /// The position [m] at which `values[0]` is under the wheel (rolled distance is measured
+    /// from there).
     pub start: f64,
+    /// `dr/dx` just before and just after each sample (both empty: Catmull–Rom slopes).
+    pub slope_left: Vec<f64>,
+    pub slope_right: Vec<f64>,
+}
+
+/// `(value, d/dx)` of the cubic Hermite segment from `p1` to `p2` over a length `h` at the
+/// fraction `t`, with end slopes `m1`, `m2` per segment length (`dr/dx * h`).
+#[inline]
+fn hermite(p1: f64, p2: f64, m1: f64, m2: f64, t: f64, h: f64) -> (f64, f64) {
+    let (t2, t3) = (t * t, t * t * t);
+    let v = (2.0 * t3 - 3.0 * t2 + 1.0) * p1 + (t3 - 2.0 * t2 + t) * m1 + (-2.0 * t3 + 3.0 * t2) * p2 + (t3 - t2) * m2;
+    let d = (6.0 * t2 - 6.0 * t) * p1 + (3.0 * t2 - 4.0 * t + 1.0) * m1 + (-6.0 * t2 + 6.0 * t) * p2 + (3.0 * t2 - 2.0 * t) * m2;
+    (v, d / h)
 }
 
 #[inline]
 fn hermite_segment(p: [f64; 4], t: f64, h: f64) -> (f64, f64) {
     // Catmull-Rom slopes at the two inner samples
-    let (m1, m2) = (0.5 * (p[2] - p[0]), 0.5 * (p[3] - p[1]));
-    let (t2, t3) = (t * t, t * t * t);
-    let v = (2.0 * t3 - 3.0 * t2 + 1.0) * p[1] + (t3 - 2.0 * t2 + t) * m1 + (-2.0 * t3 + 3.0 * t2) * p[2] + (t3 - t2) * m2;
-    let d = (6.0 * t2 - 6.0 * t) * p[1] + (3.0 * t2 - 4.0 * t + 1.0) * m1 + (-6.0 * t2 + 6.0 * t) * p[2] + (3.0 * t2 - 2.0 * t) * m2;
-    (v, d / h)
+    hermite(p[1], p[2], 0.5 * (p[2] - p[0]), 0.5 * (p[3] - p[1]), t, h)
 }
 
 fn finite_samples(name: &str, values: &[f64]) -> Result<(), CoreError> {
@@ -76,7 +90,14 @@ impl PeriodicProfile {
         if !(self.period > 0.0 && self.period.is_finite() && self.start.is_finite()) || self.values.len() < 4 {
             return Err(CoreError::input(name, format!("needs a period > 0 and at least 4 samples (got {}, {} samples)", self.period, self.values.len())));
         }
-        finite_samples(name, &self.values)
+        let n = self.values.len();
+        let slopes = (self.slope_left.len(), self.slope_right.len());
+        if slopes != (0, 0) && slopes != (n, n) {
+            return Err(CoreError::input(name, format!("slope_left and slope_right must both be empty or both have one entry per sample ({n}); got {} and {}", slopes.0, slopes.1)));
+        }
+        finite_samples(name, &self.values)?;
+        finite_samples(&format!("{name}.slope_left"), &self.slope_left)?;
+        finite_samples(&format!("{name}.slope_right"), &self.slope_right)
     }
 
     /// `(r, dr/dx)` of the wheel at position `x`.
@@ -88,14 +109,22 @@ impl PeriodicProfile {
         let i = (s.floor() as usize).min(n - 1);
         let t = s - i as f64;
         let at = |k: isize| self.values[(i as isize + k).rem_euclid(n as isize) as usize];
-        hermite_segment([at(-1), at(0), at(1), at(2)], t, h)
+        if self.slope_right.is_empty() {
+            return hermite_segment([at(-1), at(0), at(1), at(2)], t, h);
+        }
+        let next = (i + 1) % n;
+        hermite(self.values[i], self.values[next], self.slope_right[i] * h, self.slope_left[next] * h, t, h)
     }
 }
 
 /// The rail surface profile seen by the wheels, and each wheel's own.
 #[derive(Clone, Debug, Default)]
 pub struct Excitation {
-    pub rail: Option<SampledProfile>,
+    /// The rail surface as the wheels see it: one profile, or one per wheel radius (the
+    /// envelope a rolling wheel traces depends on its radius). Empty: a smooth rail.
+    pub rails: Vec<SampledProfile>,
+    /// Which of `rails` each wheel sees (empty: every wheel sees `rails[0]`).
+    pub rail_of_wheel: Vec<usize>,
     /// One entry per wheel (empty: no wheel defects).
     pub wheels: Vec<Option<PeriodicProfile>>,
 }
@@ -105,9 +134,28 @@ impl Excitation {
         Excitation::default()
     }
 
+    /// One rail profile for every wheel.
+    pub fn with_rail(rail: SampledProfile) -> Self {
+        Excitation { rails: vec![rail], ..Excitation::default() }
+    }
+
+    /// The rail profile wheel `wheel` sees (None: a smooth rail).
+    #[inline]
+    pub fn rail(&self, wheel: usize) -> Option<&SampledProfile> {
+        self.rails.get(self.rail_of_wheel.get(wheel).copied().unwrap_or(0))
+    }
+
     pub fn validate(&self, n_wheels: usize) -> Result<(), CoreError> {
-        if let Some(r) = &self.rail {
-            r.validate("excitation.rail")?;
+        for (k, r) in self.rails.iter().enumerate() {
+            r.validate(&format!("excitation.rails[{k}]"))?;
+        }
+        if !self.rail_of_wheel.is_empty() {
+            if self.rail_of_wheel.len() != n_wheels {
+                return Err(CoreError::input("excitation.rail_of_wheel", format!("has {} entries, expected one per wheel ({n_wheels})", self.rail_of_wheel.len())));
+            }
+            if let Some(j) = self.rail_of_wheel.iter().position(|&k| k >= self.rails.len()) {
+                return Err(CoreError::input("excitation.rail_of_wheel", format!("entry {j} names rail profile {} of {}", self.rail_of_wheel[j], self.rails.len())));
+            }
         }
         if !self.wheels.is_empty() && self.wheels.len() != n_wheels {
             return Err(CoreError::input("excitation.wheels", format!("has {} entries, expected one per wheel ({n_wheels})", self.wheels.len())));
@@ -123,7 +171,7 @@ impl Excitation {
     /// `(r, dr/dx)` under wheel `wheel` at position `x` (rail plus wheel).
     #[inline]
     pub fn profile(&self, wheel: usize, x: f64, _t: f64) -> (f64, f64) {
-        let (mut r, mut dr) = match &self.rail {
+        let (mut r, mut dr) = match self.rail(wheel) {
             Some(p) => p.eval(x),
             None => (0.0, 0.0),
         };
@@ -136,7 +184,7 @@ impl Excitation {
     }
 
     pub fn is_smooth(&self) -> bool {
-        self.rail.is_none() && self.wheels.iter().all(|w| w.is_none())
+        self.rails.is_empty() && self.wheels.iter().all(|w| w.is_none())
     }
 }
 
@@ -164,16 +212,49 @@ mod tests {
     fn periodic_profile_wraps_and_adds_to_the_rail() {
         let n = 64;
         let period = 2.0;
-        let w = PeriodicProfile { period, start: 0.3, values: (0..n).map(|i| (2.0 * std::f64::consts::PI * i as f64 / n as f64).sin()).collect() };
+        let w = PeriodicProfile { period, start: 0.3, values: (0..n).map(|i| (2.0 * std::f64::consts::PI * i as f64 / n as f64).sin()).collect(), slope_left: vec![], slope_right: vec![] };
         let (a, _) = w.eval(0.3 + 0.5);
         let (b, _) = w.eval(0.3 + 0.5 + 3.0 * period);
         assert!((a - b).abs() < 1e-12 && (a - 1.0).abs() < 1e-3);
         let (_, d) = w.eval(0.3);
         assert!((d - 2.0 * std::f64::consts::PI / period).abs() < 1e-2);
-        let e = Excitation { rail: Some(SampledProfile { x0: 0.0, dx: 1.0, values: vec![1.0; 10] }), wheels: vec![None, Some(w)] };
+        let e = Excitation { rails: vec![SampledProfile { x0: 0.0, dx: 1.0, values: vec![1.0; 10] }], rail_of_wheel: vec![], wheels: vec![None, Some(w)] };
         e.validate(2).unwrap();
         assert_eq!(e.profile(0, 5.0, 0.0), (1.0, 0.0));
         assert!((e.profile(1, 0.8, 0.0).0 - 2.0).abs() < 1e-3);
         assert!(e.validate(3).is_err());
+    }
+
+    #[test]
+    fn a_kink_at_a_sample_stays_sharp_with_one_sided_slopes() {
+        // |s| sampled with its one-sided slopes: reproduced exactly on both sides of the kink
+        let n = 16;
+        let h = 0.1;
+        let xs: Vec<f64> = (0..n).map(|i| { let s = i as f64 * h; if s > 0.8 { s - 1.6 } else { s } }).collect();
+        let w = PeriodicProfile {
+            period: n as f64 * h,
+            start: 0.0,
+            values: xs.iter().map(|s| s.abs()).collect(),
+            slope_left: xs.iter().map(|&s| if s > 0.0 { 1.0 } else { -1.0 }).collect(),
+            slope_right: xs.iter().map(|&s| if s >= 0.0 { 1.0 } else { -1.0 }).collect(),
+        };
+        w.validate("w").unwrap();
+        for &x in &[0.0, 0.013, 0.05, 0.31, -0.02, -0.37] {
+            let (v, d) = w.eval(x);
+            assert!((v - f64::abs(x)).abs() < 1e-12, "{x}: {v}");
+            assert!((d - if x >= 0.0 { 1.0 } else { -1.0 }).abs() < 1e-12, "{x}: {d}");
+        }
+        let bad = PeriodicProfile { slope_right: vec![0.0; 3], ..w.clone() };
+        assert!(bad.validate("w").is_err());
+    }
+
+    #[test]
+    fn each_wheel_sees_its_own_rail() {
+        let flat = |v: f64| SampledProfile { x0: 0.0, dx: 1.0, values: vec![v; 10] };
+        let e = Excitation { rails: vec![flat(1.0), flat(2.0)], rail_of_wheel: vec![1, 0, 1], wheels: vec![] };
+        e.validate(3).unwrap();
+        assert_eq!((e.profile(0, 4.0, 0.0).0, e.profile(1, 4.0, 0.0).0, e.profile(2, 4.0, 0.0).0), (2.0, 1.0, 2.0));
+        assert!(e.validate(2).is_err());
+        assert!(Excitation { rail_of_wheel: vec![0, 2, 1], ..e }.validate(3).is_err());
     }
 }

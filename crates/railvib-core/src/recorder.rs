@@ -492,7 +492,7 @@ impl Recorder {
         arrays.push(NamedArray { name: "min_contact_force_time", shape: vec![n_w], data: self.min_force_time });
         arrays.push(NamedArray { name: "min_contact_force_position", shape: vec![n_w], data: self.min_force_position });
         let line = self.line;
-        let rail: Vec<f64> = (0..line.line_nodes).map(|g| p.excitation.rail.as_ref().map_or(0.0, |r| r.eval(g as f64 * line.node_spacing).0)).collect();
+        let rail: Vec<f64> = (0..line.line_nodes).map(|g| p.excitation.rail(0).map_or(0.0, |r| r.eval(g as f64 * line.node_spacing).0)).collect();
         arrays.push(NamedArray { name: "rail_irregularity", shape: vec![rail.len()], data: rail });
         let nn = line.line_nodes;
         for (prefix, env) in [("displacement", self.displacement), ("moment", self.moment)] {

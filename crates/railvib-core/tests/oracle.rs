@@ -161,8 +161,8 @@ fn the_rail_profile_enters_every_implicit_member_as_in_the_dense_system() {
     // profile, sampled on grids; both are zero, and flat, where the wheel starts
     let tau = 2.0 * std::f64::consts::PI;
     let rail = SampledProfile { x0: -0.5, dx: 0.02, values: (0..=150).map(|i| -0.5 + 0.02 * i as f64).map(|x| if x > 0.0 { 1e-3 * (1.0 - (tau * x / 0.6).cos()) } else { 0.0 }).collect() };
-    let wheel = PeriodicProfile { period: 2.9, start: -0.1, values: (0..128).map(|i| 0.5e-4 * (1.0 - (3.0 * tau * i as f64 / 128.0).cos())).collect() };
-    let p = tiny_problem(120).with_excitation(Excitation { rail: Some(rail), wheels: vec![Some(wheel)] }).unwrap();
+    let wheel = PeriodicProfile { period: 2.9, start: -0.1, values: (0..128).map(|i| 0.5e-4 * (1.0 - (3.0 * tau * i as f64 / 128.0).cos())).collect(), slope_left: vec![], slope_right: vec![] };
+    let p = tiny_problem(120).with_excitation(Excitation { rails: vec![rail], rail_of_wheel: vec![], wheels: vec![Some(wheel)] }).unwrap();
     let dt = 2e-4;
     for set in [AlphaSet::newmark(dt, 0.25, 0.5).unwrap(), AlphaSet::hht(dt, -0.2).unwrap(), AlphaSet::generalized_alpha(dt, 0.5).unwrap()] {
         let out = run(&p, &Integrator::Implicit(set));

@@ -271,15 +271,20 @@ fn integrator_of(d: &Bound<'_, PyDict>, dt: f64) -> PyResult<Integrator> {
     })
 }
 
-/// The excitation: `rail` = `{x0, dx, values}` or None; `wheels` = one entry per wheel,
-/// `{period, start, values}` or None.
+/// The excitation: `rails` = a list of `{x0, dx, values}` (empty: a smooth rail) with
+/// `rail_of_wheel` = which of them each wheel sees (empty: the first); `wheels` = one entry per
+/// wheel, `{period, start, values}` with optional `slope_left`, `slope_right`, or None.
 fn excitation_of(d: &Bound<'_, PyDict>) -> PyResult<Excitation> {
     let mut e = Excitation::smooth();
-    if let Some(r) = d.get_item("rail")? {
-        if !r.is_none() {
-            let r = r.cast_into::<PyDict>().map_err(|_| InputError::new_err("excitation.rail: must be a dict"))?;
-            e.rail = Some(SampledProfile { x0: field(&r, "excitation.rail", "x0")?, dx: field(&r, "excitation.rail", "dx")?, values: vector(&r, "excitation.rail", "values")? });
+    if let Some(rs) = d.get_item("rails")? {
+        for (k, r) in rs.try_iter()?.enumerate() {
+            let part = format!("excitation.rails[{k}]");
+            let r = r?.cast_into::<PyDict>().map_err(|_| InputError::new_err(format!("{part}: must be a dict")))?;
+            e.rails.push(SampledProfile { x0: field(&r, &part, "x0")?, dx: field(&r, &part, "dx")?, values: vector(&r, &part, "values")? });
         }
+    }
+    if let Some(ix) = d.get_item("rail_of_wheel")? {
+        e.rail_of_wheel = ix.extract().map_err(|_| InputError::new_err("excitation.rail_of_wheel: must be a list of integers >= 0"))?;
     }
     if let Some(ws) = d.get_item("wheels")? {
         for (j, w) in ws.try_iter()?.enumerate() {
@@ -290,7 +295,14 @@ fn excitation_of(d: &Bound<'_, PyDict>) -> PyResult<Excitation> {
             }
             let w = w.cast_into::<PyDict>().map_err(|_| InputError::new_err(format!("excitation.wheels[{j}]: must be a dict or None")))?;
             let part = format!("excitation.wheels[{j}]");
-            e.wheels.push(Some(PeriodicProfile { period: field(&w, &part, "period")?, start: field(&w, &part, "start")?, values: vector(&w, &part, "values")? }));
+            let slopes = |key: &str| -> PyResult<Vec<f64>> { if w.contains(key)? { vector(&w, &part, key) } else { Ok(vec![]) } };
+            e.wheels.push(Some(PeriodicProfile {
+                period: field(&w, &part, "period")?,
+                start: field(&w, &part, "start")?,
+                values: vector(&w, &part, "values")?,
+                slope_left: slopes("slope_left")?,
+                slope_right: slopes("slope_right")?,
+            }));
         }
     }
     Ok(e)
