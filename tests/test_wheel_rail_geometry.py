@@ -298,13 +298,13 @@ def flat_impact(geometry, element, dt, speed=30.0):
     return b + 0.125 * (a - c) ** 2 / (2 * b - a - c)
 
 
-def test_the_impact_of_a_flat_converges_under_refinement():
+def test_the_impact_of_a_flat_converges_under_refinement(monkeypatch):
     """Time step halved four times (0.05 m elements): the worn flat's peak converges at the
     order of the average-acceleration scheme (observed 2.0-2.4); the new flat's, whose drop has a
     kink where the wheel tips onto its second corner, converges too (the last halvings change
     it by < 1e-4). Elements halved three times (dt = 1e-5 s): the peak changes by < 3e-4 of it
-    (the impact is at a node; the mesh is converged from 0.2 m on). The wheel's own grid is
-    fine enough that the drop is exact to rounding (test_a_new_flat_drops...)."""
+    (the impact is at a node; the mesh is converged from 0.2 m on). The wheel's own grid four
+    times finer changes it by < 1e-5."""
     worn = np.array([flat_impact("worn", 0.05, 4e-5 / 2**k) for k in range(4)])
     d = np.abs(np.diff(worn))
     orders = np.log2(d[:-1] / d[1:])
@@ -315,6 +315,10 @@ def test_the_impact_of_a_flat_converges_under_refinement():
     for geometry, peaks in (("new", new), ("worn", worn)):
         mesh = np.array([flat_impact(geometry, 0.2 / 2**k, 1e-5) for k in range(4)])
         assert np.abs(np.diff(mesh)).max() < 3e-4 * peaks[-1], (geometry, mesh)
+    # the wheel's grid four times finer than its default (a hundredth of the flat)
+    coarse = flat_impact("new", 0.05, 1e-5)
+    monkeypatch.setattr(WheelFlat, "spacing", lambda self, radius: self.length / 400)
+    assert flat_impact("new", 0.05, 1e-5) == pytest.approx(coarse, rel=1e-5)
 
 
 def test_the_impact_figure_zooms_on_the_largest_impact(tmp_path, reference_case):

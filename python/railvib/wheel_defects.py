@@ -92,9 +92,10 @@ class WheelFlat:
         return (self.centre - t0, self.centre + t0)
 
     def spacing(self, radius: float) -> float:
-        """The sample spacing along the circumference it needs [m]: a four-hundredth of the flat
-        (the drop's curvature jumps at the flat's edges, which need not fall on a sample)."""
-        return self.length / 400
+        """The sample spacing along the circumference it needs [m]: a hundredth of the flat. The
+        drop's curvature jumps at the flat's edges, which need not fall on a sample; there the
+        cubic between exact values and slopes errs by about ``h² / 8R``, 5e-5 of the depth."""
+        return self.length / 100
 
 
 @dataclass(frozen=True)
