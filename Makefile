@@ -20,7 +20,7 @@ study: install
 test: install
 	scripts/install-test-browser.sh
 	cargo test --quiet -p railvib-core
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 bench: install
 	$(BIN)/python benchmarks/bench.py

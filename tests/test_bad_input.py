@@ -366,3 +366,41 @@ def test_a_measured_profile_in_mm_is_warned_about(tmp_path, reference_case):
     g.write_text("\n".join(f"{0.5 * i:g},{2.0 * (i % 3):g}" for i in range(200)))  # r in mm
     case = reference_case.with_overrides({"track.irregularity": {"kind": "profile", "file": str(g)}})
     assert any("r in mm?" in w for w in case.warnings()), case.warnings()
+
+
+def test_absorbing_layers_on_clamped_ends_are_refused_and_a_huge_dashpot_warned(reference_case):
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides({"track.absorbing.length": 30.0})
+    assert err.value.field == "track.absorbing" and "track.ends = 'absorbing'" in err.value.allowed
+    case = reference_case.with_overrides({"track.ends": "absorbing", "track.absorbing.dashpot": 1e15})
+    assert any("track.absorbing.dashpot" in w for w in case.warnings())
+
+
+def test_fatigue_sections_without_a_section_modulus_are_warned_about(reference_case):
+    case = reference_case.with_overrides({"output.fatigue_sections": [60.0], "track.rail.section_modulus_foot": None})
+    assert any("fatigue_sections" in w and "section_modulus_foot" in w for w in case.warnings()), case.warnings()
+
+
+def test_a_two_sided_law_in_tension_is_said_after_the_run(reference_case):
+    """A wheel flat at 30 m/s on the two-sided linear law: the force goes negative; the run's
+    warnings say it is tension held by the law, not a lift-off."""
+    case = reference_case.with_overrides({"train.speed": 30.0, "solver.end_time": 0.3, "output.field_every": 0, "train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 1, "length": 0.06, "angle": 30.0}]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        res = railvib.simulate(case)
+    assert res.contact_force.min() < 0
+    assert any("tension" in w and "one_sided" in w for w in res.run_warnings())
+
+
+def test_set_adds_a_table_the_case_lacks_and_reaches_into_one_given_inline(reference_case):
+    from railvib.case import parse_set_options
+
+    made = reference_case.with_overrides(parse_set_options(["track.irregularity.kind=psd", "track.irregularity.spectrum=fra-4", "track.irregularity.seed=7"]))
+    assert made.track.irregularity[0].spectrum == "fra-4" and made.track.irregularity[0].seed == 7
+    inline = reference_case.with_overrides(parse_set_options(["track.irregularity={kind='psd', spectrum='fra-5'}", "track.irregularity.seed=3"]))
+    assert inline.track.irregularity[0].spectrum == "fra-5" and inline.track.irregularity[0].seed == 3
+    flat = reference_case.with_overrides(parse_set_options(["train.wheel_defects.kind=wheel-flat", "train.wheel_defects.wheelset=2", "train.wheel_defects.length=0.04"]))
+    assert flat.train.wheel_defects[0].wheelset == 2
+    with pytest.raises(CaseError) as err:
+        reference_case.with_overrides(parse_set_options(["track.irregularity.spectrum=fra-4"]))
+    assert err.value.field == "--set track.irregularity.spectrum" and "kind first" in err.value.allowed

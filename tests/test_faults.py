@@ -23,6 +23,26 @@ def railvib_cli(args, cwd, timeout=300):
     return subprocess.run([sys.executable, "-m", "railvib", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 
+def cpu_seconds(pid: int) -> float:
+    """User plus system CPU time of a process so far."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def wait_until_stepping(proc, cpu: float = 0.5, deadline: float = 300.0) -> None:
+    """Wait (polling, no fixed sleep) until the process has loaded railvib's compiled core and
+    then spent ``cpu`` more CPU seconds: it is in the time loop, whatever the machine's load."""
+    end = time.time() + deadline
+    while proc.poll() is None and time.time() < end:
+        if "_core" in open(f"/proc/{proc.pid}/maps").read():
+            break
+        time.sleep(0.01)
+    start = cpu_seconds(proc.pid)
+    while proc.poll() is None and time.time() < end and cpu_seconds(proc.pid) < start + cpu:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the run ended before the signal"
+
+
 @pytest.fixture()
 def folder(tmp_path):
     assert railvib_cli(["example", "stiffness-step", "--out", "case.toml"], tmp_path).returncode == 0
@@ -36,7 +56,7 @@ LONG_RUN = ["--set", "track.length=400", "--set", "track.foundation[1].end=400",
 def test_a_signal_during_a_run_stops_it_promptly_and_keeps_the_old_result(sig, code, folder):
     (folder / "out.nc").write_bytes(b"the old result")
     proc = start(["run", "case.toml", "--out", "out.nc", *LONG_RUN], folder)
-    time.sleep(3.0)  # start-up, then well into the time loop (about 7 s in all)
+    wait_until_stepping(proc)  # well into the time loop (about 7 s in all)
     t0 = time.perf_counter()
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
@@ -47,19 +67,46 @@ def test_a_signal_during_a_run_stops_it_promptly_and_keeps_the_old_result(sig, c
     assert not list(folder.glob(".*.tmp"))
 
 
-def test_a_signal_while_writing_leaves_the_old_file_and_no_temporary(folder):
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("written", [0, 3_000_000])
+def test_a_signal_while_writing_stops_it_promptly_leaves_the_old_file_and_no_temporary(sig, code, written, folder):
+    """At the start of the NetCDF write and in its middle (3 MB of about 40 written: where xarray's
+    close used to deadlock on the lock the interrupted writer held)."""
     (folder / "out.nc").write_bytes(b"the old result")
     big = ["--set", "track.length=400", "--set", "track.foundation[1].end=400", "--set", "solver.end_time=0.6", "--set", "output.field_every=1"]
     proc = start(["run", "case.toml", "--out", "out.nc", *big], folder)
-    deadline = time.time() + 120
-    while not list(folder.glob(".out.nc.*.tmp")) and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.01)
-    assert proc.poll() is None, "the run ended before it started writing"
-    proc.send_signal(signal.SIGTERM)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        tmp = list(folder.glob(".out.nc.*.tmp"))
+        try:
+            if tmp and tmp[0].stat().st_size > written:
+                break
+        except FileNotFoundError:
+            pass
+        time.sleep(0.005)
+    assert proc.poll() is None, "the run ended before the signal"
+    t0 = time.perf_counter()
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
+    assert time.perf_counter() - t0 < 3.0, "the main thread must be free to take the signal while the file is written"
+    assert proc.returncode == code, err
+    assert "Traceback" not in err
     assert (folder / "out.nc").read_bytes() == b"the old result"
     assert not list(folder.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("cpu", [0.04, 0.3])
+def test_a_signal_during_start_up_is_no_traceback(cpu, folder):
+    """Ctrl-C while the command line loads (0.04 s of CPU: the interpreter is up) and while the
+    command imports what it needs (0.3 s): exit code 130 and one line, no traceback."""
+    proc = start(["run", "case.toml", "--out", "out.nc"], folder)
+    while proc.poll() is None and cpu_seconds(proc.pid) < cpu:
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    assert not (folder / "out.nc").exists()
 
 
 def test_stale_temporaries_of_a_killed_writer_are_removed(folder):
@@ -150,3 +197,17 @@ def test_a_killed_sweep_resumes_with_every_case_once_and_equals_an_uninterrupted
     a, b = xr.load_dataset(folder / "whole.nc"), xr.load_dataset(folder / "s.nc")
     for name in a.data_vars:
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def test_a_report_never_replaces_its_source_or_a_file_railvib_did_not_write(folder):
+    assert railvib_cli(["run", "case.toml", "--out", "r.nc", "--set", "solver.end_time=0.05"], folder).returncode == 0
+    before = (folder / "r.nc").read_bytes()
+    proc = railvib_cli(["report", "r.nc", "--out", "r.nc"], folder)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "r.nc" in proc.stderr
+    assert (folder / "r.nc").read_bytes() == before
+    (folder / "notes.html").write_text("my notes")
+    proc = railvib_cli(["report", "r.nc", "--out", "notes.html"], folder)
+    assert proc.returncode == 2 and "not a railvib report" in proc.stderr
+    assert (folder / "notes.html").read_text() == "my notes"
+    assert railvib_cli(["report", "r.nc", "--out", "report.html"], folder).returncode == 0
+    assert railvib_cli(["report", "r.nc", "--out", "report.html"], folder).returncode == 0  # its own report: replaced

@@ -72,3 +72,16 @@ def test_sweep_command_line(tmp_path):
     for extra, msg in ((["--workers", "-3"], "--workers"), (["--window", "200:300"], "--window"), (["--set", "train.speed=50"], "also given to --vary")):
         bad = subprocess.run([sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "train.speed=90,100", *extra], cwd=tmp_path, capture_output=True, text=True)
         assert bad.returncode == 2 and msg in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+
+
+def test_a_sweep_over_seeds_alone_and_a_resume_with_nothing_left(tmp_path):
+    """--vary track.irregularity.seed alone writes its dataset and its figure (every realization
+    against its seed); --resume with every case in the store runs none and says so."""
+    subprocess.run([sys.executable, "-m", "railvib", "example", "irregular-track", "--out", "c.toml"], cwd=tmp_path, check=True)
+    args = [sys.executable, "-m", "railvib", "sweep", "c.toml", "--vary", "track.irregularity.seed=1:3:1", "--set", "solver.end_time=0.4", "--set", "output.field_every=0", "--scheduler", "threads", "--out", "s.nc"]
+    proc = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert (tmp_path / "s.png").stat().st_size > 10_000 and "3 runs" in proc.stdout
+    again = subprocess.run([*args[:-4], "--scheduler", "processes", "--out", "s.nc", "--resume"], cwd=tmp_path, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert "0 runs" in again.stdout and "3 finished cases read back" in again.stdout and "nothing left to run" in again.stderr

@@ -11,7 +11,7 @@ import pytest
 import railvib
 from railvib.config import to_dict
 from railvib.case import case_from_dict
-from railvib.errors import CaseError
+from railvib.errors import CaseError, RailvibWarning
 from conftest import uniform_track
 
 
@@ -156,3 +156,17 @@ def test_a_train_starting_before_a_clamped_line_meets_the_window_at_its_start(st
         full, win = railvib.simulate(c), railvib.simulate(windowed(c))
     assert np.abs(win.contact_force - full.contact_force).max() < 1e-9 * full.static_load.max()
     assert win.window_shifts >= 2
+
+
+@pytest.mark.parametrize("key", ["ahead", "behind", "slack"])
+def test_a_window_far_longer_than_the_line_is_clipped_to_it(key):
+    """track.window.<key> = 1000 km on the 100 m reference line with absorbing ends: the window is
+    clipped to the stretch the train runs over (a few thousand DOF, not millions) and the forces
+    equal the default window's to round-off."""
+    base = railvib.example_case().with_overrides({"track.ends": "absorbing", "output.field_every": 0, "solver.end_time": 0.3})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvibWarning)
+        ref = railvib.simulate(base.with_overrides({"track.window.ahead": 30.0}))
+        res = railvib.simulate(base.with_overrides({f"track.window.{key}": 1e6}))
+    assert res.n_dof < 3000
+    assert np.abs(res.contact_force - ref.contact_force).max() < 1e-9 * ref.static_load[0]

@@ -9,47 +9,64 @@ HHT-alpha, generalized-alpha) or explicit (Zhai) time integration, after Lalewic
     >>> case = railvib.example_case("stiffness-step")
     >>> result = railvib.simulate(case)
     >>> ds = result.to_xarray()
+
+The names below are imported on first use (PEP 562), so that ``import railvib`` and the command
+line start without numpy, xarray or the compiled core until a command needs them.
 """
+
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
-from .case import Case, case_from_toml, example_case, load_case
-from .contact import CONTACT_LAWS, Contact
-from .integrators import SCHEMES
-from .errors import CaseError, ConvergenceError, DivergenceError, OutputError, RailvibError, SimulationError
-from .result import Result
-from .settings import Output, Solver
-from .simulate import InitialState, simulate
-from .track import Absorbing, FoundationSegment, Rail, Track, Window
-from .train import Train
-from .vehicle import MovingLoad, MovingMass, TenDofVehicle
+#: public name -> the submodule that defines it
+_EXPORTS = {
+    "Case": "case",
+    "case_from_toml": "case",
+    "example_case": "case",
+    "load_case": "case",
+    "CONTACT_LAWS": "contact",
+    "Contact": "contact",
+    "SCHEMES": "integrators",
+    "CaseError": "errors",
+    "ConvergenceError": "errors",
+    "DivergenceError": "errors",
+    "OutputError": "errors",
+    "RailvibError": "errors",
+    "SimulationError": "errors",
+    "Result": "result",
+    "Output": "settings",
+    "Solver": "settings",
+    "InitialState": "simulate",
+    "simulate": "simulate",
+    "Absorbing": "track",
+    "FoundationSegment": "track",
+    "Rail": "track",
+    "Track": "track",
+    "Window": "track",
+    "Train": "train",
+    "MovingLoad": "vehicle",
+    "MovingMass": "vehicle",
+    "TenDofVehicle": "vehicle",
+}
 
-__all__ = [
-    "Case",
-    "CaseError",
-    "CONTACT_LAWS",
-    "Contact",
-    "ConvergenceError",
-    "DivergenceError",
-    "FoundationSegment",
-    "InitialState",
-    "MovingLoad",
-    "MovingMass",
-    "Output",
-    "OutputError",
-    "Rail",
-    "RailvibError",
-    "Result",
-    "SCHEMES",
-    "SimulationError",
-    "Solver",
-    "TenDofVehicle",
-    "Track",
-    "Absorbing",
-    "Window",
-    "Train",
-    "case_from_toml",
-    "example_case",
-    "load_case",
-    "simulate",
-]
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        try:  # a submodule: railvib.errors, railvib.irregularity, ...
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

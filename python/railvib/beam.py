@@ -50,7 +50,11 @@ def core_track(track: Track, train_back: float | None = None, explicit: bool = F
     out["train_back"] = 0.0 if train_back is None else float(train_back)
     if track.window is not None:
         w = track.window
-        out["window"] = {"ahead": float(w.ahead), "behind": float(w.behind), "slack": float(w.slack)}
+        # clipped to the line: a window reaching further than the whole stretch the train runs over
+        # (from its last wheelset at t = 0 to the line's end) models no more of what matters, only
+        # more of an absorbing line's continuation, and costs without end
+        span = float(track.length) + max(0.0, -out["train_back"]) + 2 * track.cell_length
+        out["window"] = {"ahead": min(float(w.ahead), span), "behind": min(float(w.behind), span), "slack": min(float(w.slack), span)}
     if track.model == "discrete":
         from .supports import core_supports
 

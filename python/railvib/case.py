@@ -85,6 +85,12 @@ class Case:
                 out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
         out.extend(self._element_passing_warnings())
         out.extend(self.track.excitation_warnings("track", float(self.train.wheelset_positions(0.0).min())))
+        rail = self.track.rail
+        if self.output.fatigue_sections:
+            modulus = rail.foot_modulus if self.fatigue.location == "foot" else rail.section_modulus_head
+            if modulus is None:
+                key = "section_modulus_foot" if self.fatigue.location == "foot" else "section_modulus_head"
+                out.append(f"output.fatigue_sections are given but track.rail.{key} is not: the run records the bending moment there but no rail stress, and gives no fatigue damage (fatigue.location = '{self.fatigue.location}')")
         size = self.estimated_output_bytes()
         if size > 2e9:
             out.append(f"the result will be about {size / 1e9:.1f} GB; raise output.every, turn output.vehicles off or set output.field_every = 0 to make it smaller")

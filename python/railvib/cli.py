@@ -109,6 +109,10 @@ def cmd_run(args) -> int:
     finally:
         bar.close()
     write_result(result, args.out, not_same_as=[args.case])
+    before = set(case.warnings())
+    for w in result.run_warnings():
+        if w not in before:  # what the results show (the case's own were said before the run)
+            print(f"railvib: warning: {w}", file=sys.stderr)
     print(_summary(result))
     print(f"wrote {args.out}")
     return 0
@@ -264,8 +268,12 @@ def cmd_sweep(args) -> int:
 
     store = out.with_name(out.stem + ".cases")
     resumed = len(CaseStore(store).keys()) if args.resume and store.is_dir() else 0
-    where = {"threads": f"{min(workers, n_runs)} threads", "processes": f"a local Dask cluster of {min(workers, n_runs)} processes"}.get(args.scheduler, f"the Dask cluster at {args.scheduler}")
-    print(f"running {n_runs} cases on {where}" + (f" ({resumed} finished cases in {store} are read back)" if resumed else ""), file=sys.stderr)
+    left = max(n_runs - resumed, 0)
+    where = {"threads": f"{min(workers, max(left, 1))} threads", "processes": f"a local Dask cluster of {min(workers, max(left, 1))} processes"}.get(args.scheduler, f"the Dask cluster at {args.scheduler}")
+    if args.resume and resumed >= n_runs:
+        print(f"nothing left to run: the {n_runs} cases are in {store} (read back)", file=sys.stderr)
+    else:
+        print(f"running {left if args.resume else n_runs} cases on {where}" + (f" ({resumed} finished cases in {store} are read back)" if resumed else ""), file=sys.stderr)
     bar = None
     if sys.stderr.isatty():
         from tqdm import tqdm
@@ -282,7 +290,9 @@ def cmd_sweep(args) -> int:
             bar.close()
     write_dataset(ds, out, not_same_as=[args.case])
     plot_sweep(ds, figure)
-    print(f"{n_runs} runs in {time.perf_counter() - t0:.1f} s; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
+    back = int(ds.attrs.get("cases_read_back", 0))
+    ran = int(ds.attrs.get("cases_run", n_runs))
+    print(f"{ran} runs in {time.perf_counter() - t0:.1f} s" + (f" ({back} finished cases read back)" if back else "") + f"; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
     print(onset_summary(ds))
     print(f"wrote {out} (finished cases are kept in {store}; --resume reuses them)")
     print(f"wrote {figure}")
@@ -379,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     e = sub.add_parser("example", help="write a shipped example case file")
-    e.add_argument("name", help="example name: stiffness-step, irregular-track, wheel-flat, zhai-track, transition-zone, long-train")
+    e.add_argument("name", help="example name: stiffness-step, irregular-track, wheel-flat, zhai-track, transition-zone, long-train, newton-clark")
     e.add_argument("--out", required=True, help="case file to write (TOML)")
     e.set_defaults(func=cmd_example)
 
@@ -444,30 +454,49 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _interrupted(exc: BaseException) -> int:
+    """Stop what runs (the core, a writer), remove unfinished temporary files and say so; exit
+    at once when a writer thread is still inside the netCDF library."""
+    code = 143 if isinstance(exc, Terminated) else 130
+    try:
+        simulate = sys.modules.get("railvib.simulate")  # nothing heavy is imported now
+        if simulate is not None:
+            simulate.cancel_all()
+        netcdf = sys.modules.get("railvib.netcdf")
+        clean = netcdf.remove_pending(wait=0.3) if netcdf is not None else True
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"railvib: {what}; no partial output was written (files from before are unchanged)", file=sys.stderr)
+    except (KeyboardInterrupt, Terminated):  # a second signal: stop now
+        clean = False
+    if not clean:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     import signal
-    import warnings
 
-    from .errors import RailvibWarning
-
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    warnings.simplefilter("ignore", RailvibWarning)  # the commands print the case's warnings themselves
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() else None
+    on_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if on_main else None
     try:
+        import warnings
+
+        from .errors import RailvibWarning
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        warnings.simplefilter("ignore", RailvibWarning)  # the commands print the case's warnings themselves
         return args.func(args)
     except RailvibError as exc:
         print(f"railvib: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Terminated) as exc:
-        from .netcdf import remove_pending
-        from .simulate import cancel_all
-
-        cancel_all()
-        remove_pending()
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        print(f"railvib: {what}; no partial output was written (files from before are unchanged)", file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
+        return _interrupted(exc)
     except BrokenPipeError:
         # the reader of our output went away (railvib run ... | head): files are written already
         try:

@@ -299,9 +299,23 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
         last = i == len(parts) - 1
         walked.append(part)
         here = ".".join(walked)
+        if isinstance(node, list) and not part.isdigit() and len(node) == 0 and _union_args(tp) is not None:
+            node.append({})  # track.irregularity.kind=psd on a case without one: the table is created
         if isinstance(node, list) and not part.isdigit() and len(node) == 1 and isinstance(node[0], dict):
             node = node[0]  # track.irregularity.seed for the only irregularity: index 0 implied
             tp = _item_type(tp, node)
+        union = _union_args(tp)
+        kinds = [a for a in union if getattr(a, "KIND", None) is not None] if union is not None and isinstance(node, dict) else []
+        if kinds:  # a kind-tagged table (given inline by an earlier --set, or created above)
+            match = next((a for a in kinds if a.KIND == node.get("kind")), None)
+            if match is not None:
+                tp = match
+            elif part == "kind" and last:
+                node["kind"] = value
+                return
+            else:
+                prefix = ".".join(walked[:-1])
+                raise CaseError(f"--set {key}", value, f"{prefix!r} needs its kind first: --set {prefix}.kind=KIND before its other keys (kinds: {', '.join(a.KIND for a in kinds)})")
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
                 prefix = ".".join(walked[:-1])

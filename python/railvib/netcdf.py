@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -228,14 +229,52 @@ def _remove_stale(parent: Path, name: str) -> None:
             pass
 
 
-def remove_pending() -> None:
-    """Remove this process's unfinished temporary files (on SIGINT/SIGTERM)."""
+def remove_pending(wait: float = 0.0) -> bool:
+    """Remove this process's unfinished temporary files (on SIGINT/SIGTERM), after waiting up to
+    ``wait`` seconds for writer threads an interrupt left behind to finish. True when no writer
+    thread is left running (the interpreter may then exit normally; otherwise exit at once)."""
+    deadline = time.monotonic() + wait
+    for t in list(_WRITERS):
+        t.join(max(0.0, deadline - time.monotonic()))
     for tmp in list(_PENDING):
         try:
             os.unlink(tmp)
         except OSError:
             pass
         _PENDING.discard(tmp)
+    return not any(t.is_alive() for t in _WRITERS)
+
+
+#: writer threads (see :func:`_write_interruptibly`)
+_WRITERS: set[threading.Thread] = set()
+
+
+def _write_interruptibly(write, tmp: str) -> None:
+    """``write(tmp)`` so that the main thread can always take a signal. In the main thread the
+    write runs in a helper thread that the main thread waits for in short slices: a Ctrl-C or
+    SIGTERM then interrupts the wait, never the netCDF/HDF5 library in the middle of a file
+    (whose locks the interrupted writer would still hold: the unwinding deadlocked on them). The
+    helper, abandoned, finishes into a temporary file that is removed."""
+    if threading.current_thread() is not threading.main_thread():
+        write(tmp)
+        return
+    failure: list[BaseException] = []
+
+    def work():
+        try:
+            write(tmp)
+        except BaseException as exc:  # handed to the main thread
+            failure.append(exc)
+        finally:
+            _WRITERS.discard(threading.current_thread())
+
+    helper = threading.Thread(target=work, name="railvib-writer", daemon=True)
+    _WRITERS.add(helper)
+    helper.start()
+    while helper.is_alive():
+        helper.join(0.05)
+    if failure:
+        raise failure[0]
 
 
 def write_atomically(path: str | Path, write, *, not_same_as: list[str | Path] = ()) -> Path:
@@ -251,19 +290,34 @@ def write_atomically(path: str | Path, write, *, not_same_as: list[str | Path] =
     except OSError as exc:
         raise OutputError(f"could not write {str(p)!r}: {exc.strerror or exc}") from None
     _PENDING.add(tmp)
+    interrupted = False
     try:
-        write(tmp)
+        _write_interruptibly(write, tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, p)
     except BaseException as exc:
+        interrupted = not isinstance(exc, Exception)
         if os.path.exists(tmp):
             os.unlink(tmp)
         if isinstance(exc, Exception):
-            raise OutputError(f"could not write {str(p)!r}: {exc}") from exc
+            raise OutputError(f"could not write {str(p)!r}: {_os_reason(exc)}") from exc
         raise
     finally:
-        _PENDING.discard(tmp)
+        if not (interrupted and _WRITERS):
+            _PENDING.discard(tmp)  # an abandoned writer may still create it: remove_pending does
     return p
+
+
+def _os_reason(exc: BaseException) -> str:
+    """What went wrong in words: a full disk or a quota says so, whatever the library made of it."""
+    import errno
+
+    err = exc
+    while err is not None:
+        if isinstance(err, OSError) and err.errno in (errno.ENOSPC, errno.EDQUOT):
+            return f"no space left on the device ({exc})"
+        err = err.__cause__ or err.__context__
+    return str(exc)
 
 
 def compression(ds) -> dict:

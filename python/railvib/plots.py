@@ -573,6 +573,8 @@ def plot_monte_carlo(ds, path: str | Path) -> Path:
     plt = _plt()
     seed = next(d for d in ds["peak_max_percent"].dims if d.split(".")[-1] == "seed")
     axes = [d for d in ds["peak_max_percent_p95"].dims if d != "wheelset"]
+    if not axes:
+        return _plot_seeds_alone(ds, seed, Path(path))
     numeric = [d for d in axes if np.issubdtype(ds[d].dtype, np.number)]
     xdim = "train.speed" if "train.speed" in axes else (numeric[0] if numeric else axes[0])
     others = [d for d in axes if d != xdim]
@@ -601,3 +603,34 @@ def plot_monte_carlo(ds, path: str | Path) -> Path:
     axs[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.subplots_adjust(right=0.72)
     return _save(fig, Path(path))
+
+
+def _plot_seeds_alone(ds, seed: str, path: Path) -> Path:
+    """A Monte-Carlo sweep over the seed alone: every realization's largest and smallest contact
+    force (worst wheelset) against its seed, with the mean and P95 (P95 low) as lines, and which
+    realizations lost contact."""
+    plt = _plt()
+    seeds = ds[seed].values
+    hi = ds["peak_max_percent"].max("wheelset").values
+    lo = ds["peak_min_percent"].min("wheelset").values
+    lost = (ds["contact_loss_count"].max("wheelset").values > 0).astype(float)
+    fig, axs = plt.subplots(3, 1, figsize=(9, 8), sharex=True, layout="constrained")
+    axs[0].plot(seeds, hi, "o", ms=3, color="C0", label="each realization")
+    axs[0].axhline(float(ds["peak_max_percent_mean"].max("wheelset")), color="C1", lw=1, ls="--", label="mean")
+    axs[0].axhline(float(ds["peak_max_percent_p95"].max("wheelset")), color="C3", lw=1, label="P95")
+    axs[1].plot(seeds, lo, "o", ms=3, color="C0")
+    axs[1].axhline(float(ds["peak_min_percent_p95"].min("wheelset")), color="C3", lw=1, label="P95 (low)")
+    axs[1].axhline(0.0, color="k", lw=0.6)
+    axs[2].bar(seeds, lost, width=0.8, color="tab:red", alpha=0.6)
+    p = float(ds["contact_loss_probability"].max("wheelset"))
+    axs[0].set_ylabel("max contact force [% static]")
+    axs[1].set_ylabel("min contact force [% static]")
+    axs[2].set_ylabel("contact lost (1 = yes)")
+    axs[2].set_ylim(0.0, 1.05)
+    axs[2].set_xlabel(seed)
+    axs[0].set_title(f"Monte-Carlo sweep over {len(seeds)} seeds: window {ds.attrs.get('window_start_m', 0):g}-{ds.attrs.get('window_end_m', 0):g} m, worst wheelset; probability of contact loss {p:.2f}", fontsize=9)
+    for a in axs:
+        a.grid(alpha=0.3)
+    axs[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    axs[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    return _save(fig, path)

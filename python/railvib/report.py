@@ -155,6 +155,7 @@ def _page(title: str, body: list[str]) -> str:
 
     return (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        f"{GENERATOR}"
         f"<title>{_esc(title)}</title><style>{STYLE}</style></head><body>"
         f"<h1>{_esc(title)}</h1><p class=\"meta\">railvib {_esc(__version__)}</p>" + "\n".join(body) + "</body></html>\n"
     )
@@ -248,11 +249,36 @@ def build_report(source: str | Path) -> str:
     raise OutputError(f"{str(p)!r} is a NetCDF file but not a railvib result or sweep")
 
 
-def write_report(source: str | Path, out: str | Path) -> Path:
-    from .netcdf import write_atomically
+#: the generator tag every report carries (a file without it is not railvib's to replace)
+GENERATOR = '<meta name="generator" content="railvib report">'
 
+
+def _is_report(path: Path) -> bool:
+    """Whether a file is a report railvib wrote (its generator tag, or the version line of the
+    reports written before the tag)."""
+    try:
+        head = path.open("rb").read(8192).decode("utf-8", "replace")
+    except OSError:
+        return False
+    return GENERATOR in head or (head.startswith("<!DOCTYPE html>") and '<p class="meta">railvib ' in head)
+
+
+def write_report(source: str | Path, out: str | Path) -> Path:
+    """Write the report of ``source`` to ``out``: never over the source (or a file inside a
+    source folder), nor over an existing file that is not a railvib report."""
+    from .errors import OutputError
+    from .netcdf import check_writable, output_target, write_atomically
+
+    target = output_target(out)
+    ours = target.is_file() and _is_report(target)
+    if target.is_file() and not ours:
+        raise OutputError(f"output path {str(out)!r} exists and is not a railvib report; railvib replaces only files it wrote: give another --out or remove it first")
+    src = Path(source)
+    files = [src] if src.is_file() else [f for f in src.rglob("*") if f.is_file()] if src.is_dir() else []
+    inputs = [f for f in files if not (ours and f.resolve() == target.resolve())]  # an older report is no input
+    check_writable(out, not_same_as=inputs)
     text = build_report(source)
-    return write_atomically(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    return write_atomically(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"), not_same_as=inputs)
 
 
 __all__ = ["build_report", "write_report", "model_sentence"]

@@ -346,6 +346,12 @@ class Result:
         """Every warning of the run: the case's (coarse time step, element-passing ripple,
         plausibility, ...) and what the results show (extremes at the track ends)."""
         out = list(self.case.warnings())
+        if not self.case.contact.one_sided and np.nanmin(self.contact_force) < 0:
+            j = int(np.nanargmin(self.contact_force.min(axis=0)))
+            out.append(
+                f"the contact force went negative (tension, down to {self.contact_force[:, j].min() / 1e3:.1f} kN on wheelset {j + 1}): the two-sided law holds the wheel on the rail; "
+                "the contact-loss events count the steps in tension, not a lift-off; set contact.one_sided = true to let the wheel lift off"
+            )
         length = self.case.track.length
         if self.case.track.end_condition == "absorbing":
             return out  # nothing reflects from absorbing ends

@@ -244,6 +244,29 @@ def _failed_metrics(n_w: int) -> dict[str, np.ndarray]:
     return out
 
 
+def _read_back(jobs: list[tuple]) -> dict[int, tuple[dict, int, str]]:
+    """The grid cases already in the store (``--resume``), by their index in ``jobs``: read in
+    this process, so that a sweep with nothing left to run starts no scheduler."""
+    from .store import CaseStore, case_key
+
+    out = {}
+    for i, (case, keys, combo, window, _n_w, store, _resume) in enumerate(jobs):
+        if store is None:
+            continue
+        cases_store = CaseStore(store)
+        try:
+            c = _grid_case(case, keys, combo)
+        except CaseError:
+            continue  # recorded as failed when it runs
+        key = case_key(c.to_toml() + _input_files_digest(c), window)
+        if cases_store.has(key):
+            try:
+                out[i] = cases_store.load(key)
+            except KeyError:
+                pass
+    return out
+
+
 def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, float], n_w: int, store: str | None, resume: bool) -> tuple[dict, int, str]:
     """One grid case: built, read back from the store when ``resume`` finds it there, else run,
     and written to the store (atomically) as it finishes. A module-level function of plain
@@ -292,7 +315,7 @@ def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> li
     cluster = None
     try:
         if scheduler == "processes":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50)
+            cluster = LocalCluster(n_workers=max(1, min(workers, len(jobs))), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50)
             client = Client(cluster)
         else:
             try:
@@ -365,8 +388,15 @@ def run_sweep(
         store = str(Path(store).resolve())
     jobs = [(case, keys, combo, window, n_w, store, resume) for combo in grid]
     n_workers = workers or os.cpu_count() or 1
-    if scheduler != "threads":
-        results = _run_on_dask(scheduler, n_workers, jobs, on_done)
+    done = _read_back(jobs) if resume else {}
+    todo = [j for i, j in enumerate(jobs) if i not in done]
+    if on_done is not None:
+        for k in range(len(done)):
+            on_done(k + 1, n_cases)
+    if not todo:
+        results = []
+    elif scheduler != "threads":
+        results = _run_on_dask(scheduler, n_workers, todo, on_done)
     else:
         done_lock = threading.Lock()
         n_done = 0
@@ -380,10 +410,11 @@ def run_sweep(
                     on_done(n_done, n_cases)
             return result
 
+        n_done = len(done)
         results = []
         pool = ThreadPoolExecutor(max_workers=n_workers)
         try:
-            for r in pool.map(one, jobs):
+            for r in pool.map(one, todo):
                 results.append(r)
         except BaseException:
             from .simulate import cancel_all
@@ -393,6 +424,8 @@ def run_sweep(
             raise
         finally:
             pool.shutdown(wait=True)
+    ran = iter(results)
+    results = [done[i] if i in done else next(ran) for i in range(len(jobs))]
     shape = tuple(len(a.values) for a in axes) + (n_w,)
     dims = tuple(keys) + ("wheelset",)
     data = {}
@@ -407,6 +440,7 @@ def run_sweep(
     coords = {a.key: (a.key, np.array(a.values, dtype=object if any(isinstance(v, str) for v in a.values) else None)) for a in axes}
     coords["wheelset"] = ("wheelset", np.arange(1, n_w + 1))
     ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update({"cases_run": len(jobs) - len(done), "cases_read_back": len(done)})
     for a in axes:
         if all(isinstance(v, str) for v in a.values):
             ds = ds.assign_coords({a.key: np.array(a.values, dtype=str)})

@@ -104,7 +104,7 @@ class Absorbing:
     retardation (below 3e-4)."""
 
     length: float = param(20.0, unit="m", doc="length of each absorbing layer", check=positive, plausible=(5.0, 200.0))
-    dashpot: float | None = param(None, unit="N s/m^2", doc="dashpot per unit length at the layer's outer end (default from the foundation)", check=nonnegative)
+    dashpot: float | None = param(None, unit="N s/m^2", doc="dashpot per unit length at the layer's outer end (default from the foundation)", check=nonnegative, plausible=(1e3, 1e8), slip="the default (0.8 m omega_0) is about 1e5 on ballasted track; far stronger, the layer reflects like a clamped end")
     retardation: float | None = param(None, unit="s", doc="rail retardation time added at the layer's outer end (default from the foundation)", check=nonnegative, plausible=(0.0, 0.1))
 
 
@@ -243,6 +243,8 @@ class Track:
                 k._data(f"{path}.irregularity[{i}]")
         if self.ends is not None and self.boundary != "clamped" and self.ends != self.boundary:
             raise CaseError(f"{path}.boundary", self.boundary, f"contradicts track.ends = '{self.ends}'; give track.ends only (track.boundary is its older name)")
+        if not self.has_layers and self.absorbing != Absorbing():
+            raise CaseError(f"{path}.absorbing", "given", f"applies to absorbing ends or a co-moving window only; the track's ends are {self.end_condition}: set track.ends = 'absorbing' (or a track.window), or leave [track.absorbing] out")
         if self.has_layers and self.absorbing.length < 2 * self.cell_length - 1e-9:
             raise CaseError(f"{path}.absorbing.length", self.absorbing.length, f"must span at least two cells of {self.cell_length:g} m (the mesh's elements, or a discrete track's support spacings)")
         if self.window is not None and self.window.slack < self.cell_length - 1e-9:
