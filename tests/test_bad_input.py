@@ -252,6 +252,10 @@ CLI_BAD = [
     ["study", "other", "--out", "st"],
     ["plot", "missing.nc", "--out", "figs"],
     ["example", "nope", "--out", "x.toml"],
+    ["sweep", "case.toml", "--vary", "train.speed=40,60", "--scheduler", "ucx://host:8786", "--out", "s.nc"],
+    ["sweep", "case.toml", "--vary", "train.speed=40,60", "--scheduler", "tcp://host", "--out", "s.nc"],
+    ["sweep", "case.toml", "--vary", "train.speed=40,60", "--scheduler", "tcp://host:99999", "--out", "s.nc"],
+    ["report", "case.toml", "--out", "case.toml"],
 ]
 
 
@@ -404,3 +408,14 @@ def test_set_adds_a_table_the_case_lacks_and_reaches_into_one_given_inline(refer
     with pytest.raises(CaseError) as err:
         reference_case.with_overrides(parse_set_options(["track.irregularity.spectrum=fra-4"]))
     assert err.value.field == "--set track.irregularity.spectrum" and "kind first" in err.value.allowed
+
+
+def test_fatigue_stress_ranges_in_pa_are_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    main(["example", "stiffness-step", "--out", "case.toml"])
+    assert main(["run", "case.toml", "--out", "r.nc", "--set", "solver.end_time=0.3", "--set", "output.fatigue_sections=[30.0]"]) == 0
+    capsys.readouterr()
+    for argv, option in ((["--detail-category", "71e6"], "--detail-category"), (["--curve", "80e6,3,5,5e6,1e8"], "--curve")):
+        rc = main(["fatigue", "r.nc", *argv])
+        err = capsys.readouterr().err
+        assert rc == 2 and option in err and "Pa typed as MPa" in err, err

@@ -211,3 +211,14 @@ def test_a_report_never_replaces_its_source_or_a_file_railvib_did_not_write(fold
     assert (folder / "notes.html").read_text() == "my notes"
     assert railvib_cli(["report", "r.nc", "--out", "report.html"], folder).returncode == 0
     assert railvib_cli(["report", "r.nc", "--out", "report.html"], folder).returncode == 0  # its own report: replaced
+
+
+def test_plot_and_report_of_a_file_without_what_they_need_say_what_is_missing(folder):
+    assert railvib_cli(["run", "case.toml", "--out", "r.nc", "--set", "solver.end_time=0.05"], folder).returncode == 0
+    ds = xr.load_dataset(folder / "r.nc")
+    ds.drop_vars("static_load").to_netcdf(folder / "cut.nc")
+    ds.drop_vars("wheelset").to_netcdf(folder / "nowheel.nc")
+    for name, missing in (("cut.nc", "static_load"), ("nowheel.nc", "wheelset")):
+        for args in (["plot", name, "--out", "figs"], ["report", name, "--out", "cut.html"]):
+            proc = railvib_cli(args, folder)
+            assert proc.returncode == 2 and "Traceback" not in proc.stderr and missing in proc.stderr, proc.stderr

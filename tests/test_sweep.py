@@ -85,3 +85,13 @@ def test_a_sweep_over_seeds_alone_and_a_resume_with_nothing_left(tmp_path):
     again = subprocess.run([*args[:-4], "--scheduler", "processes", "--out", "s.nc", "--resume"], cwd=tmp_path, capture_output=True, text=True)
     assert again.returncode == 0, again.stderr
     assert "0 runs" in again.stdout and "3 finished cases read back" in again.stdout and "nothing left to run" in again.stderr
+
+
+def test_swept_values_get_the_warnings_the_base_case_gets():
+    from railvib.sweep import swept_warnings
+
+    case = railvib.example_case("transition-zone")
+    found = swept_warnings(case, [parse_vary("track.supports.voids[0].gap=0.001,1.0"), parse_vary("train.speed=60,216")])
+    assert any(w.startswith("track.supports.voids[0].gap = 1.0:") and "mm typed as m" in w for w in found), found
+    assert any(w.startswith("train.speed = 216:") and "km/h" in w for w in found), found
+    assert not any("gap = 0.001" in w for w in found)

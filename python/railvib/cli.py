@@ -135,15 +135,17 @@ def _check_space(case, target: Path, runs: int = 1) -> None:
 
 
 def cmd_plot(args) -> int:
-    from .netcdf import open_result
+    from .netcdf import open_result, require
     from .plots import plot_result
 
     ds = open_result(args.result)
     if "peak_max_percent" in ds:  # a sweep dataset
         from .plots import _outdir, plot_sweep
 
+        require(ds, args.result, "sweep")
         files = [plot_sweep(ds, _outdir(args.out) / "sweep.png")]
     elif "contact_force" in ds and "time" in ds.dims:
+        require(ds, args.result, "result")
         files = plot_result(ds, args.out)
     else:
         raise OutputError(f"{args.result!r} is a NetCDF file but not a railvib result or sweep")
@@ -248,10 +250,15 @@ def cmd_sweep(args) -> int:
         window = (a, b)
     window = check_window(case, window)
     from .case import _ranges
-    from .sweep import check_grid
+    from .sweep import check_grid, check_scheduler
 
+    check_scheduler(args.scheduler)
     check_grid(case, axes, args.max_cases)
     _warn(case)
+    from .sweep import swept_warnings
+
+    for w in swept_warnings(case, axes):
+        print(f"railvib: warning: {w}", file=sys.stderr)
 
     reach = case.train.wheelset_positions(case.end_time)
     short = [j + 1 for j in range(len(reach)) if reach[j] < window[0]]
@@ -330,11 +337,18 @@ def cmd_fatigue(args) -> int:
         overrides.update(curve="custom", stress_range_c=sc, m1=m1, m2=m2, knee=knee, cut_off=cut)
     if args.location is not None:
         overrides["location"] = args.location
+    for option, value in (("--detail-category", overrides.get("detail_category")), ("--curve", overrides.get("stress_range_c"))):
+        if value is not None and value > 1e4:  # a stress range of 10 GPa is steel's modulus, not its fatigue strength
+            raise CaseError(option, value, f"is a stress range in MPa; {value:g} MPa looks like Pa typed as MPa ({value / 1e6:g} MPa?)")
     if overrides:
         data = {f.name: getattr(settings, f.name) for f in dataclasses.fields(settings)}
         data.update(overrides)
         settings = from_dict(Fatigue, {k: v for k, v in data.items() if v is not None}, "fatigue")
         settings.validate("fatigue")
+        from .config import plausibility_warnings
+
+        for w in plausibility_warnings(settings, "fatigue"):
+            print(f"railvib: warning: {w}", file=sys.stderr)
     sections = assess_dataset(ds, settings)
     if not sections:
         what = "head" if settings.location == "head" else "foot"

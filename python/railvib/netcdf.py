@@ -347,6 +347,28 @@ def write_result(result, path: str | Path, *, not_same_as: list[str | Path] = ()
     return write_dataset(result_to_dataset(result), path, not_same_as=not_same_as, compress=result.case.output.compress)
 
 
+#: what the figures and the report read of a result file (the rest they read only when present)
+RESULT_NEEDS = ("time", "wheelset", "node", "contact_force", "contact_force_percent", "wheelset_position", "wheelset_displacement", "wheelset_acceleration", "static_load")
+#: ... and of a sweep dataset
+SWEEP_NEEDS = ("wheelset", "peak_max_percent", "peak_min_percent", "contact_loss_count", "contact_loss_duration", "status")
+#: ... and of a Monte-Carlo sweep (a seed axis)
+MONTE_CARLO_NEEDS = ("peak_max_percent_mean", "peak_max_percent_p95", "peak_min_percent_p95", "contact_loss_probability", "n_realizations")
+
+
+def require(ds, path: str | Path, what: str) -> None:
+    """Refuse, naming them, the variables a result (``what`` = "result") or sweep dataset
+    ("sweep") lacks that the figures and the report need."""
+    needs = RESULT_NEEDS if what == "result" else SWEEP_NEEDS
+    if what == "sweep" and any(str(d).split(".")[-1] == "seed" for d in ds.dims):
+        needs = needs + MONTE_CARLO_NEEDS
+    missing = [n for n in needs if n not in ds.variables]
+    if missing:
+        raise OutputError(
+            f"{str(path)!r} is a railvib {what} file without {', '.join(repr(m) for m in missing)}, which the figures and the report need "
+            f"(a file cut down or written by something else): write it again with 'railvib {'run' if what == 'result' else 'sweep'}'"
+        )
+
+
 def open_result(path: str | Path):
     import xarray as xr
 

@@ -192,6 +192,10 @@ def study_report(folder: Path) -> str:
     order = [line.split(",")[0] for line in (folder / "peaks.csv").read_text(encoding="utf-8").splitlines()[1:]] if (folder / "peaks.csv").is_file() else []
     results.sort(key=lambda p: order.index(p.stem) if p.stem in order else len(order))
     datasets = {p.stem: open_result(p) for p in results}
+    from .netcdf import require
+
+    for p, ds in zip(results, datasets.values()):
+        require(ds, p, "result")
     first = next(iter(datasets.values()))
     case = case_of_result(first.attrs["case"], "the study's case")
     body = [f"<h2>Model</h2><p>{_esc(model_sentence(case))} The study runs it with each of the contact laws {_esc(', '.join(datasets))}.</p>"]
@@ -236,15 +240,17 @@ def sweep_report(ds) -> str:
 
 def build_report(source: str | Path) -> str:
     """The HTML report of a result file, a study folder or a sweep dataset."""
-    from .netcdf import open_result
+    from .netcdf import open_result, require
 
     p = Path(source)
     if p.is_dir():
         return study_report(p)
     ds = open_result(p)
     if "peak_max_percent" in ds:
+        require(ds, p, "sweep")
         return sweep_report(ds)
     if "contact_force" in ds and "case" in ds.attrs:
+        require(ds, p, "result")
         return result_report(ds)
     raise OutputError(f"{str(p)!r} is a NetCDF file but not a railvib result or sweep")
 

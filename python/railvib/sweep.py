@@ -217,6 +217,23 @@ def _check_axis_values(case: Case, axes: list[Axis], tries: int = 50) -> None:
                 raise error
 
 
+def swept_warnings(case: Case, axes: list[Axis]) -> list[str]:
+    """The warnings a swept value brings that the base case has not (a unit slip in a swept
+    gap, a speed in km/h), once per value: ``KEY = VALUE: warning``."""
+    base = set(case.warnings())
+    out = []
+    for axis in axes:
+        for v in axis.values:
+            try:
+                c = case.with_overrides({axis.key: v})
+            except CaseError:
+                continue  # a value valid only with other axes' values: recorded as it runs
+            for w in c.warnings():
+                if w not in base:
+                    out.append(f"{axis.key} = {v!r}: {w}")
+    return out
+
+
 def _input_files_digest(case: Case) -> str:
     """Digests of the files a case reads (measured profiles, a support table), so that a changed
     file is never mistaken for a finished case on --resume."""
@@ -303,6 +320,24 @@ def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, flo
 LOCAL_SCHEDULERS = ("threads", "processes")
 
 
+def check_scheduler(scheduler) -> None:
+    """'threads', 'processes' or a TCP address ``tcp://HOST:PORT`` (or ``HOST:PORT``) with a port
+    in 1-65535; other protocols (ucx://, inproc://, ...) are refused by name."""
+    allowed = "must be 'threads', 'processes' or the address of a Dask scheduler, tcp://HOST:PORT"
+    if not isinstance(scheduler, str):
+        raise CaseError("--scheduler", scheduler, allowed)
+    if scheduler in LOCAL_SCHEDULERS:
+        return
+    protocol, sep, rest = scheduler.partition("://")
+    if not sep:
+        protocol, rest = "tcp", scheduler
+    if protocol not in ("tcp", "tls"):
+        raise CaseError("--scheduler", scheduler, f"{allowed}: railvib talks to a scheduler over TCP (or TLS), not {protocol}://")
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise CaseError("--scheduler", scheduler, f"{allowed} (a host and a port 1-65535)")
+
+
 def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> list:
     """The grid cases on a ``dask.distributed`` cluster: a local cluster of ``workers``
     single-threaded processes (``processes``) or the scheduler at an address. A worker that dies
@@ -379,8 +414,7 @@ def run_sweep(
     n_cases = grid_size(axes)
     if resume and store is None:
         raise CaseError("--resume", ABSENT, "needs the sweep's case store (--out names it)")
-    if not isinstance(scheduler, str) or not (scheduler in LOCAL_SCHEDULERS or "://" in scheduler or ":" in scheduler):
-        raise CaseError("--scheduler", scheduler, "must be 'threads', 'processes' or the address of a Dask scheduler (tcp://HOST:PORT)")
+    check_scheduler(scheduler)
     window = check_window(case, window)
     grid = list(itertools.product(*[a.values for a in axes]))
     n_w = case.train.layout().n_wheelsets
