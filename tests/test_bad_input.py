@@ -419,3 +419,20 @@ def test_fatigue_stress_ranges_in_pa_are_refused(tmp_path, monkeypatch, capsys):
         rc = main(["fatigue", "r.nc", *argv])
         err = capsys.readouterr().err
         assert rc == 2 and option in err and "Pa typed as MPa" in err, err
+
+
+def test_a_support_tables_values_get_the_fields_warnings(tmp_path):
+    case = railvib.example_case("transition-zone")
+    n = case.track.supports.count(case.track.length)
+    table = tmp_path / "supports.csv"
+    rows = [f"{2e5 if i == 5 else 2e8},{1e-300 if i in (7, 8) else 300.0},{1.0 if i == 3 else 0.0}" for i in range(n)]
+    table.write_text("pad_stiffness,sleeper_mass,gap\n" + "\n".join(rows) + "\n")
+    warned = case.with_overrides({"track.supports.table": str(table)}).warnings()
+    assert any("'pad_stiffness', data row 6 (support 5)" in w and "kN/m or MN/m typed as N/m?" in w for w in warned), warned
+    assert any("'sleeper_mass', data row 8" in w and "and 1 more rows" in w for w in warned), warned
+    assert any("'gap', data row 4" in w and "mm typed as m?" in w for w in warned), warned
+    long = tmp_path / "long.csv"
+    long.write_text("pad_stiffness\n" + "2e8\n" * (20 * n))
+    with pytest.raises(CaseError) as err:
+        case.with_overrides({"track.supports.table": str(long)})
+    assert err.value.field == "track.supports.table" and f"{20 * n} data rows" in err.value.allowed

@@ -85,6 +85,8 @@ class Case:
                 out.append(f"wheelset(s) {_ranges(never + 1)} never reach the deformable track before the run ends (t = {self.end_time:g} s)")
         out.extend(self._element_passing_warnings())
         out.extend(self.track.excitation_warnings("track", float(self.train.wheelset_positions(0.0).min())))
+        if self.track.model == "discrete" and self.track.supports is not None:
+            out.extend(self.track.supports.table_warnings(self.track.length, "track.supports"))
         rail = self.track.rail
         if self.output.fatigue_sections:
             modulus = rail.foot_modulus if self.fatigue.location == "foot" else rail.section_modulus_head

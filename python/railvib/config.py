@@ -241,6 +241,19 @@ def check_fields(obj: Any, path: str = "") -> None:
                     check_fields(v, f"{fpath}[{i}]")
 
 
+def implausible(f: dataclasses.Field, value: Any, where: str) -> str | None:
+    """The warning for ``value`` of field ``f`` outside the field's plausible range (None inside
+    it): ``where`` names it (a field path, or a table's column and line). One copy of the range
+    check, for values from fields, segments, table rows and swept values alike."""
+    rng = f.metadata.get("plausible")
+    if rng is None or not _finite(value) or rng[0] <= value <= rng[1]:
+        return None
+    unit = f.metadata.get("unit", "")
+    slip = f.metadata.get("slip", "")
+    hint = f"; {slip.format(value=value, kmh=3.6 * value, kg=1e3 * value, pa=1e9 * value, m4=1e-8 * value)}" if slip else ""
+    return f"{where} = {value:g} {unit} is outside the usual range {rng[0]:g}-{rng[1]:g} {unit}{hint}"
+
+
 def plausibility_warnings(obj: Any, path: str = "") -> list[str]:
     """A warning for every field of a dataclass tree whose value lies outside its plausible
     range: the field, the value with its unit, the range, and the likely unit slip."""
@@ -249,12 +262,9 @@ def plausibility_warnings(obj: Any, path: str = "") -> list[str]:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         fpath = f"{prefix}{f.name}"
-        rng = f.metadata.get("plausible")
-        if rng is not None and _finite(value) and not rng[0] <= value <= rng[1]:
-            unit = f.metadata.get("unit", "")
-            slip = f.metadata.get("slip", "")
-            hint = f"; {slip.format(value=value, kmh=3.6 * value, kg=1e3 * value, pa=1e9 * value, m4=1e-8 * value)}" if slip else ""
-            out.append(f"{fpath} = {value:g} {unit} is outside the usual range {rng[0]:g}-{rng[1]:g} {unit}{hint}")
+        message = implausible(f, value, fpath)
+        if message:
+            out.append(message)
         if dataclasses.is_dataclass(value):
             out.extend(plausibility_warnings(value, fpath))
         elif isinstance(value, tuple):

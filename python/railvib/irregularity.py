@@ -23,6 +23,7 @@ and the compiled core interpolates them (``excitation.rs``). With ``contact.geom
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -276,23 +277,20 @@ class MeasuredProfile:
     file: str = param(doc="CSV file of x [m], r [m] (relative paths: from the working folder)")
 
     def _data(self, path: str = "track.irregularity") -> tuple[np.ndarray, np.ndarray]:
-        p = Path(self.file)
         try:
-            data = np.genfromtxt(p, delimiter=",", comments="#", skip_header=0, invalid_raise=True)
-        except (OSError, ValueError) as exc:
-            raise CaseError(f"{path}.file", self.file, f"cannot be read as a CSV of x, r rows ({exc})") from None
-        if data.ndim == 2 and np.isnan(data[0]).all():
-            data = data[1:]  # a header line
-        if data.ndim != 2 or data.shape[1] < 2 or len(data) < 4 or not np.all(np.isfinite(data[:, :2])):
-            raise CaseError(f"{path}.file", self.file, "must hold at least 4 rows of two finite numbers x [m], r [m]")
-        x, r = data[:, 0], data[:, 1]
-        if not np.all(np.diff(x) > 0):
-            raise CaseError(f"{path}.file", self.file, "x must increase strictly from row to row")
-        return x, r
+            stamp = Path(self.file).stat().st_mtime_ns
+        except OSError as exc:
+            raise CaseError(f"{path}.file", self.file, f"cannot be read as a CSV of x, r rows ({exc.strerror or exc})") from None
+        data = _read_profile(self.file, stamp)
+        if isinstance(data, str):
+            raise CaseError(f"{path}.file", self.file, data)
+        return data
 
     def shortest(self) -> float:
+        """Four times its median row spacing, at least 10 mm (about the contact patch, which
+        filters anything shorter): an oversampled profile does not make a grid of millions."""
         x, _ = self._data()
-        return 4 * float(np.min(np.diff(x)))
+        return max(4 * float(np.median(np.diff(x))), 0.01)
 
     def reach(self) -> tuple[float, float]:
         x, _ = self._data()
@@ -316,6 +314,31 @@ class MeasuredProfile:
         out = np.zeros_like(x)
         out[inside] = PchipInterpolator(xm, rm)(x[inside])
         return out
+
+
+@functools.lru_cache(maxsize=8)
+def _read_profile(file: str, stamp: int) -> tuple[np.ndarray, np.ndarray] | str:
+    """``(x, r)`` of a measured rail profile (read once per version of the file: a profile of
+    millions of rows is read by numpy's C parser, not row by row), or what is wrong with it."""
+    data = None
+    for skip in (0, 1):  # a header line is allowed
+        try:
+            data = np.loadtxt(file, delimiter=",", comments="#", skiprows=skip, usecols=(0, 1), ndmin=2)
+            break
+        except ValueError:
+            continue
+        except (OSError, UnicodeDecodeError) as exc:
+            return f"cannot be read as a CSV of x, r rows ({exc})"
+    if data is None:
+        return "cannot be read as a CSV of x [m], r [m] rows (a header line and # comments are allowed)"
+    if len(data) < 4 or not np.all(np.isfinite(data)):
+        return "must hold at least 4 rows of two finite numbers x [m], r [m]"
+    x, r = data[:, 0].copy(), data[:, 1].copy()
+    if not np.all(np.diff(x) > 0):
+        return "x must increase strictly from row to row"
+    x.flags.writeable = False
+    r.flags.writeable = False
+    return x, r
 
 
 Irregularity = Harmonic | Psd | MeasuredProfile

@@ -128,6 +128,24 @@ class Supports:
         file is read again when it changes)."""
         return dict(_resolve(self, float(length), path, _stamp(self.table)))
 
+    def table_warnings(self, length: float, path: str = "track.supports") -> list[str]:
+        """The plausibility warnings a support table's values get, as the same values would get
+        as fields: per column, the first implausible row and how many there are."""
+        if self.table is None:
+            return []
+        from .config import implausible
+
+        fields = {f.name: f for f in dataclasses.fields(Supports)}
+        table = _read_table(self.table, self.count(length), f"{path}.table", f"{length:g} m / {self.spacing:g} m")
+        out = []
+        for name, values in table.items():
+            bad = [i for i, v in enumerate(values) if implausible(fields[name], float(v), name)]
+            if bad:
+                i = bad[0]
+                first = implausible(fields[name], float(values[i]), f"{path}.table = {self.table!r}: column {name!r}, data row {i + 1} (support {i})")
+                out.append(first + (f" (and {len(bad) - 1} more rows of that column)" if len(bad) > 1 else ""))
+        return out
+
     def _check_layout(self, length: float, path: str) -> None:
         check_fields(self, path)
         if self.elements_per_spacing % 2:
@@ -251,6 +269,12 @@ def _check_values(sup: Supports, out: dict[str, np.ndarray], x: np.ndarray, colu
 
 
 def _read_table(file: str, n: int, path: str, how: str) -> dict[str, np.ndarray]:
+    """The columns of a support table (copies; the file is parsed once per version)."""
+    return {name: column.copy() for name, column in _parse_table(file, n, path, how, _stamp(file)).items()}
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_table(file: str, n: int, path: str, how: str, stamp) -> dict[str, np.ndarray]:
     """The columns of a support table: a header of property names, then ``n`` rows."""
     try:
         with open(file, newline="", encoding="utf-8-sig") as fh:
@@ -261,6 +285,8 @@ def _read_table(file: str, n: int, path: str, how: str) -> dict[str, np.ndarray]
     lines = [(k, line) for k, line in lines if line.strip()]
     if not lines:
         raise CaseError(path, file, "is empty: it must hold a header of property names, then one row per support")
+    if len(lines) - 1 != n:  # before any cell is parsed: a table of millions of rows is refused at once
+        raise CaseError(path, file, f"has {len(lines) - 1} data rows; the track has {n} supports ({how}), one row each, in order")
     rows = [(k, [cell.strip() for cell in cells]) for (k, _), cells in zip(lines, csv.reader(line for _, line in lines))]
     header = rows[0][1]
     for name in header:
