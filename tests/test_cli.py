@@ -139,3 +139,16 @@ def test_every_shipped_example_validates_and_starts():
             warnings.simplefilter("ignore", railvib.errors.RailvibWarning)
             r = railvib.simulate(case.with_overrides({"solver.end_time": 200 * case.solver.time_step}))
         assert np.all(np.isfinite(r.contact_force)), name
+
+
+def test_import_railvib_is_light_and_its_names_are_the_api():
+    """``import railvib`` loads neither numpy nor the core (the command's start-up, and its
+    Ctrl-C handler, come first); every public name resolves on first use, and railvib.simulate is
+    the function even after its module was loaded by another import."""
+    code = (
+        "import sys, railvib; assert 'numpy' not in sys.modules and 'railvib._core' not in sys.modules, sorted(sys.modules); "
+        "import railvib.sweep; assert callable(railvib.simulate) and railvib.simulate.__name__ == 'simulate'; "
+        "assert all(getattr(railvib, n) is not None for n in railvib.__all__); print('ok')"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr

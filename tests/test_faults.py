@@ -95,18 +95,21 @@ def test_a_signal_while_writing_stops_it_promptly_leaves_the_old_file_and_no_tem
     assert not list(folder.glob(".*.tmp"))
 
 
-@pytest.mark.parametrize("cpu", [0.04, 0.3])
-def test_a_signal_during_start_up_is_no_traceback(cpu, folder):
-    """Ctrl-C while the command line loads (0.04 s of CPU: the interpreter is up) and while the
-    command imports what it needs (0.3 s): exit code 130 and one line, no traceback."""
-    proc = start(["run", "case.toml", "--out", "out.nc"], folder)
-    while proc.poll() is None and cpu_seconds(proc.pid) < cpu:
-        time.sleep(0.002)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err
-    assert not (folder / "out.nc").exists()
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_start_up_is_no_traceback(sig, code, folder):
+    """A signal while the command line loads (0.04 s of CPU: the interpreter is up) and at points
+    through the command's heavy imports (numpy, xarray, the core; a KeyboardInterrupt raised inside
+    a library's import could be swallowed there, or the process died by SIGINT): the exit code and
+    one line, no traceback, nothing written."""
+    for cpu in (0.04, 0.2, 0.35, 0.5, 0.7):
+        proc = start(["run", "case.toml", "--out", "out.nc"], folder)
+        while proc.poll() is None and cpu_seconds(proc.pid) < cpu:
+            time.sleep(0.002)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == code, (cpu, err)
+        assert "Traceback" not in err and ("interrupted" in err or "terminated" in err), (cpu, err)
+        assert not (folder / "out.nc").exists(), cpu
 
 
 def test_stale_temporaries_of_a_killed_writer_are_removed(folder):

@@ -95,3 +95,16 @@ def test_swept_values_get_the_warnings_the_base_case_gets():
     assert any(w.startswith("track.supports.voids[0].gap = 1.0:") and "mm typed as m" in w for w in found), found
     assert any(w.startswith("train.speed = 216:") and "km/h" in w for w in found), found
     assert not any("gap = 0.001" in w for w in found)
+
+
+def test_a_sweep_passes_its_run_warnings_on_once_with_the_cases():
+    from railvib.sweep import run_warning_summary
+
+    case = railvib.example_case().with_overrides(
+        {"solver.end_time": 0.3, "output.field_every": 0, "train.wheel_defects": [{"kind": "wheel-flat", "wheelset": 1, "length": 0.06, "angle": 30.0}]}
+    )
+    ds = run_sweep(case, [parse_vary("train.speed=20,30")], workers=2)
+    assert all("tension" in str(w) for w in ds["run_warnings"].values)
+    summary = run_warning_summary(ds)
+    assert any("tension" in line and "train.speed = 20" in line for line in summary), summary
+    assert not any("never reach" in line for line in summary)  # the case's own warnings are said before the sweep

@@ -17,6 +17,8 @@ line start without numpy, xarray or the compiled core until a command needs them
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
 
@@ -52,6 +54,20 @@ _EXPORTS = {
 }
 
 __all__ = sorted(_EXPORTS)
+
+
+class _Package(types.ModuleType):
+    """The package's module type: ``railvib.simulate`` is the function, as when the names were
+    imported eagerly. The import system sets a submodule as an attribute of its package when it
+    first loads it, which would make ``railvib.simulate`` the module ``railvib/simulate.py``."""
+
+    def __setattr__(self, name, value):
+        if name in _EXPORTS and isinstance(value, types.ModuleType) and value.__name__ == f"{__name__}.{name}":
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name: str):

@@ -301,6 +301,10 @@ def cmd_sweep(args) -> int:
     ran = int(ds.attrs.get("cases_run", n_runs))
     print(f"{ran} runs in {time.perf_counter() - t0:.1f} s" + (f" ({back} finished cases read back)" if back else "") + f"; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
     print(onset_summary(ds))
+    from .sweep import run_warning_summary
+
+    for w in run_warning_summary(ds):
+        print(f"railvib: warning: {w}", file=sys.stderr)
     print(f"wrote {out} (finished cases are kept in {store}; --resume reuses them)")
     print(f"wrote {figure}")
     failures = failure_summary(ds)
@@ -468,6 +472,12 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+#: set by the command's entry point: after an interrupt the process ends at once (os._exit)
+#: with its exit code, without the interpreter's finalization, which an interrupt landing inside
+#: an import (numpy's, xarray's) could turn into a death by SIGINT (exit status -2, not 130)
+EXIT_AT_ONCE_ON_INTERRUPT = False
+
+
 def _interrupted(exc: BaseException) -> int:
     """Stop what runs (the core, a writer), remove unfinished temporary files and say so; exit
     at once when a writer thread is still inside the netCDF library."""
@@ -482,7 +492,7 @@ def _interrupted(exc: BaseException) -> int:
         print(f"railvib: {what}; no partial output was written (files from before are unchanged)", file=sys.stderr)
     except (KeyboardInterrupt, Terminated):  # a second signal: stop now
         clean = False
-    if not clean:
+    if not clean or EXIT_AT_ONCE_ON_INTERRUPT:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
@@ -492,11 +502,24 @@ def _interrupted(exc: BaseException) -> int:
     return code
 
 
+#: what each command imports (loaded while the start-up handlers still end the program at once)
+_COMMAND_MODULES = {
+    "run": ("case", "netcdf", "simulate"),
+    "plot": ("netcdf", "plots"),
+    "study": ("case", "netcdf", "simulate", "plots", "study"),
+    "sweep": ("case", "netcdf", "sweep", "plots"),
+    "fatigue": ("netcdf", "case", "fatigue"),
+    "modes": ("case", "modal", "plots"),
+    "report": ("netcdf", "report", "plots"),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    import importlib
     import signal
 
     on_main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if on_main else None
+    previous = signal.getsignal(signal.SIGTERM) if on_main else None
     try:
         import warnings
 
@@ -504,6 +527,12 @@ def main(argv: list[str] | None = None) -> int:
 
         parser = build_parser()
         args = parser.parse_args(argv)
+        for name in _COMMAND_MODULES.get(args.command, ()):
+            importlib.import_module(f"{__package__}.{name}")
+        if on_main:  # from here a signal is an exception that the command cleans up after
+            signal.signal(signal.SIGTERM, _on_sigterm)
+            if EXIT_AT_ONCE_ON_INTERRUPT:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
         warnings.simplefilter("ignore", RailvibWarning)  # the commands print the case's warnings themselves
         return args.func(args)
     except RailvibError as exc:

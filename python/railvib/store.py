@@ -40,16 +40,16 @@ class CaseStore:
     def has(self, key: str) -> bool:
         return self.path(key).is_file()
 
-    def save(self, key: str, metrics: dict[str, np.ndarray], status: int, message: str) -> Path:
+    def save(self, key: str, metrics: dict[str, np.ndarray], status: int, message: str, warnings: str = "") -> Path:
         import xarray as xr
 
         from .netcdf import write_dataset
 
         data = {name: (("wheelset",) if np.ndim(v) == 1 else (), np.asarray(v)) for name, v in metrics.items()}
-        ds = xr.Dataset(data, attrs={"status": int(status), "message": message, "key": key})
+        ds = xr.Dataset(data, attrs={"status": int(status), "message": message, "key": key, "run_warnings": warnings})
         return write_dataset(ds, self.path(key))
 
-    def load(self, key: str) -> tuple[dict[str, np.ndarray], int, str]:
+    def load(self, key: str) -> tuple[dict[str, np.ndarray], int, str, str]:
         import xarray as xr
 
         from .netcdf import NETCDF_LOCK
@@ -59,7 +59,7 @@ class CaseStore:
                 ds = xr.load_dataset(self.path(key))
         except Exception as exc:  # a damaged file: treat the case as not done
             raise KeyError(key) from exc
-        return {name: ds[name].values for name in ds.data_vars}, int(ds.attrs["status"]), str(ds.attrs["message"])
+        return {name: ds[name].values for name in ds.data_vars}, int(ds.attrs["status"]), str(ds.attrs["message"]), str(ds.attrs.get("run_warnings", ""))
 
     def keys(self) -> list[str]:
         return sorted(p.name[5:-3] for p in self.folder.glob("case-*.nc"))

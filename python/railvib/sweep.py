@@ -217,6 +217,32 @@ def _check_axis_values(case: Case, axes: list[Axis], tries: int = 50) -> None:
                 raise error
 
 
+def run_warning_summary(ds, limit: int = 10) -> list[str]:
+    """The sweep's run warnings, once per distinct warning, with how many grid cases gave it and
+    the first few of them (``KEY = VALUE, ...``)."""
+    if "run_warnings" not in ds:
+        return []
+    keys = [d for d in ds["run_warnings"].dims]
+    seen: dict[str, list[str]] = {}
+    flat = ds["run_warnings"].stack(case=keys) if keys else ds["run_warnings"].expand_dims("case")
+    for i in range(flat.sizes["case"]):
+        text = str(flat.values[i])
+        if not text:
+            continue
+        values = flat["case"].values[i] if keys else ()
+        values = values if isinstance(values, tuple) else (values,)
+        where = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in zip(keys, values)) if keys else "the case"
+        for line in text.splitlines():
+            seen.setdefault(line, []).append(where)
+    out = []
+    for line, cases in list(seen.items())[:limit]:
+        shown = "; ".join(cases[:3]) + (f"; and {len(cases) - 3} more" if len(cases) > 3 else "")
+        out.append(f"{line} ({len(cases)} case{'s' if len(cases) > 1 else ''}: {shown})")
+    if len(seen) > limit:
+        out.append(f"... and {len(seen) - limit} more distinct warnings (the dataset's run_warnings holds them)")
+    return out
+
+
 def swept_warnings(case: Case, axes: list[Axis]) -> list[str]:
     """The warnings a swept value brings that the base case has not (a unit slip in a swept
     gap, a speed in km/h), once per value: ``KEY = VALUE: warning``."""
@@ -261,7 +287,7 @@ def _failed_metrics(n_w: int) -> dict[str, np.ndarray]:
     return out
 
 
-def _read_back(jobs: list[tuple]) -> dict[int, tuple[dict, int, str]]:
+def _read_back(jobs: list[tuple]) -> dict[int, tuple[dict, int, str, str]]:
     """The grid cases already in the store (``--resume``), by their index in ``jobs``: read in
     this process, so that a sweep with nothing left to run starts no scheduler."""
     from .store import CaseStore, case_key
@@ -284,7 +310,7 @@ def _read_back(jobs: list[tuple]) -> dict[int, tuple[dict, int, str]]:
     return out
 
 
-def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, float], n_w: int, store: str | None, resume: bool) -> tuple[dict, int, str]:
+def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, float], n_w: int, store: str | None, resume: bool) -> tuple[dict, int, str, str]:
     """One grid case: built, read back from the store when ``resume`` finds it there, else run,
     and written to the store (atomically) as it finishes. A module-level function of plain
     values, so that a Dask worker process can run it."""
@@ -295,7 +321,7 @@ def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, flo
     try:
         c = _grid_case(case, keys, combo)
     except CaseError as exc:
-        result, key = (_failed_metrics(n_w), STATUS_FAILED, str(exc)), None
+        result, key = (_failed_metrics(n_w), STATUS_FAILED, str(exc), ""), None
     else:
         key = case_key(c.to_toml() + _input_files_digest(c), window)
         result = None
@@ -308,9 +334,11 @@ def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, flo
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RailvibWarning)
-                    result = (run_metrics(simulate(c), window), STATUS_OK, "")
+                    res = simulate(c)
+                own = set(c.warnings())  # said before the sweep (the base case's and the swept values')
+                result = (run_metrics(res, window), STATUS_OK, "", "\n".join(w for w in res.run_warnings() if w not in own))
             except RailvibError as exc:
-                result = (_failed_metrics(n_w), STATUS_FAILED, f"{exc.__class__.__name__}: {exc}")
+                result = (_failed_metrics(n_w), STATUS_FAILED, f"{exc.__class__.__name__}: {exc}", "")
     if cases_store is not None and key is not None:
         cases_store.save(key, *result)
     return result
@@ -370,7 +398,7 @@ def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> li
                     try:
                         out.append(fut.result())
                     except Exception as exc:  # e.g. KilledWorker: the case killed its workers again and again
-                        out.append((_failed_metrics(job[4]), 1, f"{exc.__class__.__name__}: {exc}"))
+                        out.append((_failed_metrics(job[4]), 1, f"{exc.__class__.__name__}: {exc}", ""))
                 return out
             except BaseException:
                 client.cancel(futures, force=True)
@@ -471,6 +499,7 @@ def run_sweep(
             data[name] = (dims, np.array([r[0][name] for r in results]).reshape(shape), {"units": unit, "long_name": doc})
     data["status"] = (dims[:-1], np.array([r[1] for r in results], dtype=np.int8).reshape(grid_shape), {"units": "1", "long_name": "0: the case ran; 1: it failed (see message)"})
     data["message"] = (dims[:-1], np.array([r[2] for r in results], dtype=str).reshape(grid_shape), {"long_name": "why a case failed (empty when it ran)"})
+    data["run_warnings"] = (dims[:-1], np.array([r[3] for r in results], dtype=str).reshape(grid_shape), {"long_name": "the warnings of the case's run, one per line (empty: none)"})
     coords = {a.key: (a.key, np.array(a.values, dtype=object if any(isinstance(v, str) for v in a.values) else None)) for a in axes}
     coords["wheelset"] = ("wheelset", np.arange(1, n_w + 1))
     ds = xr.Dataset(data, coords=coords)
