@@ -436,3 +436,10 @@ def test_a_support_tables_values_get_the_fields_warnings(tmp_path):
     with pytest.raises(CaseError) as err:
         case.with_overrides({"track.supports.table": str(long)})
     assert err.value.field == "track.supports.table" and f"{20 * n} data rows" in err.value.allowed
+
+
+def test_thousands_of_recorded_sections_are_refused_by_name(reference_case):
+    for name in ("sections", "fatigue_sections"):
+        with pytest.raises(CaseError) as err:
+            reference_case.with_overrides({f"output.{name}": [1.0 + 0.019 * i for i in range(5000)]})
+        assert err.value.field == f"output.{name}" and "envelopes" in err.value.allowed

@@ -21,6 +21,9 @@ from .settings import Output, Solver
 from .track import Track
 from .train import Train
 
+#: the most recorded sections (and fatigue sections) a case may have
+MAX_SECTIONS = 1000
+
 EXAMPLES = {
     "stiffness-step": "stiffness_step.toml",
     "irregular-track": "irregular_track.toml",
@@ -227,6 +230,14 @@ class Case:
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.sections[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")
         self.fatigue.validate("fatigue")
+        for name, most in (("sections", MAX_SECTIONS), ("fatigue_sections", MAX_SECTIONS)):
+            given = getattr(self.output, name)
+            if len(given) > most:
+                raise CaseError(
+                    f"output.{name}", f"{len(given)} positions",
+                    f"is more than {most}: each records its history at every step ({len(given)} x {self.n_steps} steps); "
+                    "the envelopes (output.envelopes) give every node's extremes at every step at no such cost",
+                )
         for i, x in enumerate(self.output.fatigue_sections):
             if not 0 <= x <= self.track.length:
                 raise CaseError(f"output.fatigue_sections[{i}]", x, f"must lie on the track [0, {self.track.length:g}] m")

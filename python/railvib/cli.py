@@ -255,10 +255,6 @@ def cmd_sweep(args) -> int:
     check_scheduler(args.scheduler)
     check_grid(case, axes, args.max_cases)
     _warn(case)
-    from .sweep import swept_warnings
-
-    for w in swept_warnings(case, axes):
-        print(f"railvib: warning: {w}", file=sys.stderr)
 
     reach = case.train.wheelset_positions(case.end_time)
     short = [j + 1 for j in range(len(reach)) if reach[j] < window[0]]
@@ -267,6 +263,10 @@ def cmd_sweep(args) -> int:
     out = check_writable(args.out, not_same_as=[args.case])
     figure = Path(args.figure) if args.figure else out.with_suffix(".png")
     check_writable(figure, not_same_as=[args.case])
+    from .sweep import swept_warnings
+
+    for w in swept_warnings(case, axes):
+        print(f"railvib: warning: {w}", file=sys.stderr)
     from .sweep import failure_summary, grid_size
 
     n_runs = grid_size(axes)
