@@ -78,3 +78,39 @@ def test_an_unreachable_scheduler_is_a_clear_error(folder):
     tmp_path = folder
     proc = railvib_cli([*SWEEP, "--out", "x.nc", "--scheduler", f"tcp://127.0.0.1:{free_port()}"], tmp_path)
     assert proc.returncode == 2 and "no Dask scheduler answers there" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("greeting", [b"HTTP/1.1 400 Bad Request\r\n\r\n", b""])
+def test_an_address_where_something_else_answers_is_a_clear_error(greeting, folder):
+    """A server on loopback that speaks another protocol (it greets with HTTP) or says nothing:
+    refused by name within seconds, no traceback, no exabyte allocation."""
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+    port = srv.getsockname()[1]
+    stop = threading.Event()
+
+    def serve():
+        srv.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                continue
+            if greeting:
+                conn.sendall(greeting)
+            stop.wait(8.0)  # hold the connection open, as a server waiting for a request
+            conn.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        proc = railvib_cli([*SWEEP, "--out", "x.nc", "--scheduler", f"tcp://127.0.0.1:{port}"], folder, timeout=120)
+    finally:
+        stop.set()
+        thread.join(10)
+        srv.close()
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert ("not as a Dask scheduler" in proc.stderr) if greeting else ("says nothing" in proc.stderr), proc.stderr

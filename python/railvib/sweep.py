@@ -348,6 +348,40 @@ def run_case(case: Case, keys: list[str], combo: tuple, window: tuple[float, flo
 LOCAL_SCHEDULERS = ("threads", "processes")
 
 
+def probe_scheduler(scheduler: str, timeout: float = 5.0) -> None:
+    """Refuse, before ``distributed`` talks to it, an address where no Dask scheduler answers: a
+    Dask listener sends its handshake first, a message whose first 8 bytes are its length. A
+    server of another protocol (HTTP, SSH) that answers there made distributed read its first
+    bytes as a length of exabytes and try to allocate them; one that says nothing made it wait.
+    TLS addresses are not probed (their first bytes are the TLS handshake)."""
+    import socket
+    import struct
+
+    protocol, sep, rest = scheduler.partition("://")
+    if not sep:
+        protocol, rest = "tcp", scheduler
+    if protocol != "tcp":
+        return
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            head = b""
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except socket.timeout:
+        raise CaseError("--scheduler", scheduler, f"something listens there but says nothing in {timeout:g} s, as a Dask scheduler would (its handshake comes first): give the address of a running scheduler") from None
+    except OSError as exc:
+        raise CaseError("--scheduler", scheduler, f"no Dask scheduler answers there ({exc.strerror or exc}); start one (dask scheduler) or give 'processes' or 'threads'") from None
+    if len(head) < 8 or struct.unpack("<Q", head)[0] > 1 << 30:
+        shown = head.decode("latin-1")[:8].encode("unicode_escape").decode()
+        raise CaseError("--scheduler", scheduler, f"answers, but not as a Dask scheduler (its first bytes read {shown!r}); give the address of a running scheduler")
+
+
 def check_scheduler(scheduler) -> None:
     """'threads', 'processes' or a TCP address ``tcp://HOST:PORT`` (or ``HOST:PORT``) with a port
     in 1-65535; other protocols (ucx://, inproc://, ...) are refused by name."""
@@ -381,6 +415,7 @@ def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> li
             cluster = LocalCluster(n_workers=max(1, min(workers, len(jobs))), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50)
             client = Client(cluster)
         else:
+            probe_scheduler(scheduler)
             try:
                 client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError, ValueError) as exc:
