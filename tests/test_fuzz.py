@@ -176,3 +176,40 @@ def test_windowed_loader_raises_only_railvib_errors(data):
 @given(numeric_mutation(WINDOWED, WINDOWED_NUMERIC))
 def test_odd_window_and_layer_numbers_are_refused_or_run_cleanly(data):
     refused_or_runs_cleanly(data)
+
+
+# irregularity, rail defects and wheel defects (issue 17's sections) the same way: a case with a
+# random profile, a squat, a dipped joint, a new and a worn flat and an out-of-round wheel
+EXCITED = to_dict(
+    railvib.example_case().with_overrides(
+        {
+            "track.irregularity": {"kind": "psd", "spectrum": "fra-5", "min_wavelength": 2.0, "max_wavelength": 40.0, "seed": 3},
+            "track.defects": [{"kind": "squat", "position": 30.0, "depth": 3e-4, "length": 0.04}, {"kind": "dipped-joint", "position": 60.0, "depth": 2e-3, "length": 1.0}],
+            "train.wheel_defects": [
+                {"kind": "wheel-flat", "wheelset": 1, "length": 0.05},
+                {"kind": "wheel-flat", "wheelset": 2, "length": 0.06, "geometry": "worn"},
+                {"kind": "out-of-round", "wheelset": 3, "order": 8, "amplitude": 1e-4},
+            ],
+            "contact.one_sided": True,
+            "output.field_every": 0,
+        }
+    )
+)
+EXCITED_PATHS = list(paths(EXCITED))
+EXCITED_NUMERIC = [p for p in numeric_paths(EXCITED, EXCITED_PATHS) if p[:2] in (("track", "irregularity"), ("track", "defects"), ("train", "wheel_defects"))]
+
+
+def test_the_excited_reference_has_every_excitation():
+    assert len(EXCITED["track"]["defects"]) == 2 and len(EXCITED["train"]["wheel_defects"]) == 3 and EXCITED_NUMERIC
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_case(EXCITED, EXCITED_PATHS))
+def test_excitation_loader_raises_only_railvib_errors(data):
+    only_railvib_errors(lambda: case_from_dict(data))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(numeric_mutation(EXCITED, EXCITED_NUMERIC))
+def test_odd_excitation_numbers_are_refused_or_run_cleanly(data):
+    refused_or_runs_cleanly(data)
