@@ -195,7 +195,7 @@ def test_a_killed_sweep_resumes_with_every_case_once_and_equals_an_uninterrupted
     assert 3 <= finished < 8, finished
     resumed = railvib_cli([*SWEEP, "--out", "s.nc", "--resume"], folder)
     assert resumed.returncode == 0, resumed.stderr
-    assert f"{finished} finished cases" in resumed.stderr
+    assert f"{8 - finished} runs" in resumed.stdout and f"({finished} finished cases read back)" in resumed.stdout, resumed.stdout
     assert len(list(store.glob("case-*.nc"))) == 8
     a, b = xr.load_dataset(folder / "whole.nc"), xr.load_dataset(folder / "s.nc")
     for name in a.data_vars:
@@ -225,3 +225,36 @@ def test_plot_and_report_of_a_file_without_what_they_need_say_what_is_missing(fo
         for args in (["plot", name, "--out", "figs"], ["report", name, "--out", "cut.html"]):
             proc = railvib_cli(args, folder)
             assert proc.returncode == 2 and "Traceback" not in proc.stderr and missing in proc.stderr, proc.stderr
+
+
+def test_an_interrupted_library_write_leaves_no_temporary(tmp_path):
+    """write_atomically in Python (no command around it): Ctrl-C while a slow writer runs raises
+    KeyboardInterrupt at once, the old file stays, and the abandoned writer removes the temporary
+    it finishes later."""
+    import _thread
+    import threading
+    from pathlib import Path
+
+    from railvib.netcdf import write_atomically
+
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    started = threading.Event()
+
+    def slow(tmp):
+        started.set()
+        time.sleep(0.5)
+        Path(tmp).write_text("new")  # created again after the main thread unlinked it
+
+    def interrupt():
+        started.wait(30)
+        _thread.interrupt_main()
+
+    threading.Thread(target=interrupt, daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        write_atomically(target, slow)
+    deadline = time.time() + 30
+    while list(tmp_path.glob(".out.txt.*.tmp")) and time.time() < deadline:
+        time.sleep(0.02)
+    assert not list(tmp_path.glob(".out.txt.*.tmp"))
+    assert target.read_text() == "old"

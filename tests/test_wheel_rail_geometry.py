@@ -341,3 +341,27 @@ def test_the_impact_figure_zooms_on_the_largest_impact(tmp_path, reference_case)
         warnings.simplefilter("ignore", RailvibWarning)
         smooth = railvib.simulate(reference_case.with_overrides({"solver.end_time": 0.05, "output.field_every": 0})).to_xarray()
     assert plot_impact(smooth, tmp_path / "none.png") is None
+
+
+def test_every_flats_centre_is_a_sample_with_its_two_slopes():
+    """Two new flats on a wheel (30 and 300 degrees): the grid puts both centres on samples, where
+    the drop is the depth and the slopes are +-L/2R on either side."""
+    first, second = WheelFlat(wheelset=1, length=0.08, angle=30.0), WheelFlat(wheelset=1, length=0.05, angle=300.0)
+    prof = sample_wheel([first, second], R, 0.0)
+    n = len(prof["values"])
+    k = int(round((270.0 / 360.0) * n))
+    assert prof["values"][k] == pytest.approx(second.flat_depth(R), rel=1e-12)
+    assert prof["slope_left"][k] == pytest.approx(0.025 / R, rel=1e-9) and prof["slope_right"][k] == pytest.approx(-0.025 / R, rel=1e-9)
+
+
+def test_a_seeds_profile_does_not_depend_on_the_train(reference_case):
+    """Another train length or start position (the stretch before x = 0 the profile must cover)
+    draws the same random profile along the line."""
+    base = reference_case.with_overrides({"track.irregularity": {"kind": "psd", "spectrum": "fra-4", "min_wavelength": 1.5, "max_wavelength": 50.0, "seed": 3}, "contact.geometric_filter": False})
+    other = base.with_overrides({"train.vehicles[0].count": 12, "train.start_position": -40.0})
+    a, _ = sample_rail(base)
+    b, _ = sample_rail(other)
+    xa = a[0]["x0"] + a[0]["dx"] * np.arange(len(a[0]["values"]))
+    xb = b[0]["x0"] + b[0]["dx"] * np.arange(len(b[0]["values"]))
+    far = (xa > 5.0) & (xa < 95.0)  # past both tapers
+    np.testing.assert_allclose(np.interp(xa[far], xb, b[0]["values"]), a[0]["values"][far], atol=1e-12)

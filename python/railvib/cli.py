@@ -277,10 +277,7 @@ def cmd_sweep(args) -> int:
     resumed = len(CaseStore(store).keys()) if args.resume and store.is_dir() else 0
     left = max(n_runs - resumed, 0)
     where = {"threads": f"{min(workers, max(left, 1))} threads", "processes": f"a local Dask cluster of {min(workers, max(left, 1))} processes"}.get(args.scheduler, f"the Dask cluster at {args.scheduler}")
-    if args.resume and resumed >= n_runs:
-        print(f"nothing left to run: the {n_runs} cases are in {store} (read back)", file=sys.stderr)
-    else:
-        print(f"running {left if args.resume else n_runs} cases on {where}" + (f" ({resumed} finished cases in {store} are read back)" if resumed else ""), file=sys.stderr)
+    print(f"running {n_runs} cases on {where}" + (f" (finished ones in {store} are read back, not run)" if resumed else ""), file=sys.stderr)
     bar = None
     if sys.stderr.isatty():
         from tqdm import tqdm
@@ -299,6 +296,8 @@ def cmd_sweep(args) -> int:
     plot_sweep(ds, figure)
     back = int(ds.attrs.get("cases_read_back", 0))
     ran = int(ds.attrs.get("cases_run", n_runs))
+    if ran == 0:
+        print(f"nothing left to run: all {n_runs} cases were in {store}", file=sys.stderr)
     print(f"{ran} runs in {time.perf_counter() - t0:.1f} s" + (f" ({back} finished cases read back)" if back else "") + f"; metrics over {ds.attrs['window_start_m']:g}-{ds.attrs['window_end_m']:g} m")
     print(onset_summary(ds))
     from .sweep import run_warning_summary
@@ -482,6 +481,11 @@ def _interrupted(exc: BaseException) -> int:
     """Stop what runs (the core, a writer), remove unfinished temporary files and say so; exit
     at once when a writer thread is still inside the netCDF library."""
     code = 143 if isinstance(exc, Terminated) else 130
+    if EXIT_AT_ONCE_ON_INTERRUPT:  # the command ends here: a second signal must not cut the clean-up short
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         simulate = sys.modules.get("railvib.simulate")  # nothing heavy is imported now
         if simulate is not None:

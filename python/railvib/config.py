@@ -7,6 +7,7 @@ Nothing from a case file is ever executed.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import types
@@ -333,7 +334,7 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
                 raise CaseError(f"--set {key}", value, f"{here!r}: {prefix!r} is a list, give an existing index 0..{len(node) - 1}{hint}")
             idx = int(part)
             if last:
-                node[idx] = value
+                node[idx] = copy.deepcopy(value)
                 return
             node = node[idx]
             tp = _item_type(tp, node)
@@ -350,7 +351,7 @@ def set_by_path(data: dict, cls: type, key: str, value: Any) -> None:
             raise CaseError(f"--set {key}", value, f"{here!r} does not exist; keys here: {', '.join(sorted(fields))}")
         sub_tp = field_types(tp)[part]
         if last:
-            node[part] = value
+            node[part] = copy.deepcopy(value)
             return
         if part not in node:
             node[part] = {}

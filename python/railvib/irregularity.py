@@ -248,7 +248,10 @@ class Psd:
         return k, np.sqrt(2 * integral)
 
     def sample(self, x: np.ndarray, span: tuple[float, float] | None = None) -> np.ndarray:
-        """The profile at ``x`` for a line spanning ``span`` (default: ``x``'s own extent)."""
+        """The profile at ``x`` for a line spanning ``span`` (default: ``x``'s own extent); the
+        realization of a seed depends on the band and the span's length only (a case passes its
+        line, ``(0, track.length)``: the train's length or start do not change the draw). Points
+        outside the period (an approach before the line) read its periodic continuation."""
         from scipy.interpolate import CubicSpline
 
         x = np.asarray(x, dtype=float)
@@ -470,9 +473,9 @@ def raw_rail(case) -> dict | None:
         raise CaseError("track.irregularity", ABSENT, f"needs {n:.3g} profile samples of {dx:g} m over {x_hi - x_lo:g} m; at most {MAX_SAMPLES:.0e}: raise the shortest wavelength or defect length")
     x = x_lo + dx * np.arange(n)
     r = np.zeros(n)
-    span = line_span(case)
+    line = (0.0, case.track.length)  # a random profile's period follows the line, not the train
     for k in case.track.irregularity:
-        r += k.sample(x, span)
+        r += k.sample(x, line)
     r *= taper(x, case.train.start_position, case.track.irregularity_taper)
     for d in case.track.defects:
         r += d.sample(x)

@@ -259,6 +259,7 @@ def _write_interruptibly(write, tmp: str) -> None:
         write(tmp)
         return
     failure: list[BaseException] = []
+    abandoned = threading.Event()
 
     def work():
         try:
@@ -266,13 +267,22 @@ def _write_interruptibly(write, tmp: str) -> None:
         except BaseException as exc:  # handed to the main thread
             failure.append(exc)
         finally:
+            if abandoned.is_set():  # the main thread gave up (an interrupt): the file is no one's
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
             _WRITERS.discard(threading.current_thread())
 
     helper = threading.Thread(target=work, name="railvib-writer", daemon=True)
     _WRITERS.add(helper)
     helper.start()
-    while helper.is_alive():
-        helper.join(0.05)
+    try:
+        while helper.is_alive():
+            helper.join(0.05)
+    except BaseException:
+        abandoned.set()
+        raise
     if failure:
         raise failure[0]
 

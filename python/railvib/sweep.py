@@ -400,7 +400,7 @@ def check_scheduler(scheduler) -> None:
         raise CaseError("--scheduler", scheduler, f"{allowed} (a host and a port 1-65535)")
 
 
-def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> list:
+def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done, done_before: int = 0, total: int | None = None) -> list:
     """The grid cases on a ``dask.distributed`` cluster: a local cluster of ``workers``
     single-threaded processes (``processes``) or the scheduler at an address. A worker that dies
     mid-case loses nothing: the scheduler runs its case again elsewhere (a case finished before
@@ -427,7 +427,7 @@ def _run_on_dask(scheduler: str, workers: int, jobs: list[tuple], on_done) -> li
                 for _ in as_completed(futures):
                     done += 1
                     if on_done is not None:
-                        on_done(done, len(jobs))
+                        on_done(done_before + done, total if total is not None else len(jobs))
                 out = []
                 for job, fut in zip(jobs, futures):
                     try:
@@ -493,7 +493,7 @@ def run_sweep(
     if not todo:
         results = []
     elif scheduler != "threads":
-        results = _run_on_dask(scheduler, n_workers, todo, on_done)
+        results = _run_on_dask(scheduler, n_workers, todo, on_done, len(done), n_cases)
     else:
         done_lock = threading.Lock()
         n_done = 0

@@ -212,6 +212,12 @@ def wheel_grid(defects, radius: float) -> tuple[int, float]:
     spacing = min([WHEEL_SPACING] + [d.spacing(radius) for d in defects])
     n = max(64, samples_for(spacing, radius))
     flats = [d for d in defects if isinstance(d, WheelFlat)]
+    if len(flats) > 1:  # a sample count that puts every flat's centre on a sample, where one is near
+        turns = [((f.centre - flats[0].centre) / (2 * math.pi)) % 1.0 for f in flats[1:]]
+        for m in range(n, 4 * n + 1):
+            if all(abs(t * m - round(t * m)) < 1e-9 * m for t in turns):
+                n = m
+                break
     return n, (flats[0].centre if flats else 0.0)
 
 
