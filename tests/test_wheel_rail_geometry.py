@@ -36,8 +36,9 @@ def lowest_point_drop(xs, ys, alphas):
     a flat rail: R minus the depth of its lowest point (brute force over the outline's points)."""
     out = []
     for a in alphas:
-        # turning the wheel by alpha brings the point at angle alpha to the bottom
-        yr = xs * math.sin(a) + ys * math.cos(a)
+        # turning the wheel by alpha brings the point at angle alpha to the bottom: a point at
+        # polar angle theta then hangs at theta - alpha from the downward vertical
+        yr = ys * math.cos(a) - xs * math.sin(a)
         out.append(R + yr.min())
     return np.array(out)
 
@@ -89,7 +90,7 @@ def polar_outline(defect, n=2_000_000):
     [
         WheelFlat(wheelset=1, length=0.05, geometry="worn", angle=0.0),
         WheelFlat(wheelset=1, length=0.08, geometry="worn", depth=2e-4, angle=0.0),
-        OutOfRound(wheelset=1, order=3, amplitude=2e-4),
+        OutOfRound(wheelset=1, order=3, amplitude=2e-4, phase=0.7),  # not symmetric: a mirrored geometry fails
         OutOfRound(wheelset=1, order=40, amplitude=4e-4),  # lobes sharper than the wheel: bridged
     ],
     ids=["worn", "worn-shallow", "oor-3", "oor-40-bridged"],
@@ -365,3 +366,19 @@ def test_a_seeds_profile_does_not_depend_on_the_train(reference_case):
     xb = b[0]["x0"] + b[0]["dx"] * np.arange(len(b[0]["values"]))
     far = (xa > 5.0) & (xa < 95.0)  # past both tapers
     np.testing.assert_allclose(np.interp(xa[far], xb, b[0]["values"]), a[0]["values"][far], atol=1e-12)
+
+
+def test_a_flat_on_an_out_of_round_wheel_drops_it_by_its_lowest_point():
+    """A 5 mm flat at 90 degrees on a wheel with a 1 mm third-order out-of-roundness (each
+    block of samples searches the window its own neighbourhood needs): against the rotated polar
+    outline, 1e-6 of the out-of-roundness, near the flat and round the wheel."""
+    defects = [WheelFlat(wheelset=1, length=0.005, angle=90.0), OutOfRound(wheelset=1, order=3, amplitude=1e-3, phase=0.3)]
+    prof = sample_wheel(defects, R, 0.0)
+    n = len(prof["values"])
+    alpha = prof["start"] / R + 2 * np.pi * np.arange(n) / n
+    theta = np.linspace(0.0, 2 * np.pi, 2_000_000, endpoint=False)
+    rho = R - sum(d.missing(theta, R) for d in defects)
+    xs, ys = rho * np.sin(theta), -rho * np.cos(theta)
+    pick = np.concatenate([np.linspace(0, n - 1, 80).astype(int), np.arange(0, 200, 5), np.arange(n - 200, n, 5)])
+    ref = lowest_point_drop(xs, ys, alpha[pick])
+    assert np.abs(np.array(prof["values"])[pick] - ref).max() < 1e-6 * 1e-3

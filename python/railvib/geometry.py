@@ -84,11 +84,25 @@ def wheel_drop(
         todo = np.flatnonzero(near)
         drop[~near] = 0.0
     corners = np.asarray(corners, dtype=float)
-    rows = max(1, _CHUNK // len(offsets))
+    rows = max(1, min(256, _CHUNK // len(offsets)))
     for c0 in range(0, len(todo), rows):
         idx = todo[c0 : c0 + rows]
         a = alpha[idx]
-        sides = [_lowest_point(missing, radius, a, offsets, corners, d_corner, window, side) for side in (-1, 1)]
+        # the window this block needs: from the range of d within the global window of its angles
+        # (a short flat on an out-of-round wheel need not make every sample search the flat's reach)
+        mid, half = 0.5 * (a[0] + a[-1]), 0.5 * (a[-1] - a[0])
+        near_p = np.abs(_wrap(probe - mid)) <= half + window
+        near_c = np.abs(_wrap(corners - mid)) <= half + window if len(corners) else np.zeros(0, dtype=bool)
+        d_near = np.concatenate([d_probe[near_p], d_corner[near_c], missing(a)])
+        lo_d, hi_d = float(d_near.min()), float(d_near.max())
+        ratio_b = 1.0 - (hi_d - lo_d) / (radius - lo_d)
+        w_block = min(window, (math.acos(max(-1.0, ratio_b)) if ratio_b < 1.0 else 0.0) + 2 * step)
+        # a wide window is searched at up to 8 times the step (128 points a side at least): the
+        # kinks are candidates of their own and smooth maxima are refined by the parabolas
+        step_b = min(8 * step, max(step, w_block / 128))
+        k_b = int(math.ceil(w_block / step_b))
+        offs = step_b * np.arange(-k_b, k_b + 1) if k_b > 0 else step * np.arange(-1, 2)
+        sides = [_lowest_point(missing, radius, a, offs, corners, d_corner, w_block, side) for side in (-1, 1)]
         (f_l, u_l, rho_l), (f_r, u_r, rho_r) = sides
         best = np.maximum(f_l, f_r)
         tie = np.abs(f_l - f_r) <= 1e-12 * radius
