@@ -23,15 +23,14 @@ and the compiled core interpolates them (``excitation.rs``). With ``contact.geom
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
 from .config import finite, one_of, param, positive
+from .csvfile import read_two_columns
 from .errors import ABSENT, CaseError
 from .geometry import rolling_envelope
 from .wheel_defects import OutOfRound, WheelDefect, WheelFlat, WheelProfile, sample_wheel
@@ -280,14 +279,15 @@ class MeasuredProfile:
     file: str = param(doc="CSV file of x [m], r [m] (relative paths: from the working folder)")
 
     def _data(self, path: str = "track.irregularity") -> tuple[np.ndarray, np.ndarray]:
-        try:
-            stamp = Path(self.file).stat().st_mtime_ns
-        except OSError as exc:
-            raise CaseError(f"{path}.file", self.file, f"cannot be read as a CSV of x, r rows ({exc.strerror or exc})") from None
-        data = _read_profile(self.file, stamp)
+        data = read_two_columns(self.file)
         if isinstance(data, str):
-            raise CaseError(f"{path}.file", self.file, data)
-        return data
+            raise CaseError(f"{path}.file", self.file, f"as a CSV of x [m], r [m] rows: {data}")
+        x, r = data
+        if len(x) < 4:
+            raise CaseError(f"{path}.file", self.file, "must hold at least 4 rows of two finite numbers x [m], r [m]")
+        if not np.all(np.diff(x) > 0):
+            raise CaseError(f"{path}.file", self.file, "x must increase strictly from row to row")
+        return x, r
 
     def shortest(self) -> float:
         """Four times its median row spacing, at least 10 mm (about the contact patch, which
@@ -317,31 +317,6 @@ class MeasuredProfile:
         out = np.zeros_like(x)
         out[inside] = PchipInterpolator(xm, rm)(x[inside])
         return out
-
-
-@functools.lru_cache(maxsize=8)
-def _read_profile(file: str, stamp: int) -> tuple[np.ndarray, np.ndarray] | str:
-    """``(x, r)`` of a measured rail profile (read once per version of the file: a profile of
-    millions of rows is read by numpy's C parser, not row by row), or what is wrong with it."""
-    data = None
-    for skip in (0, 1):  # a header line is allowed
-        try:
-            data = np.loadtxt(file, delimiter=",", comments="#", skiprows=skip, usecols=(0, 1), ndmin=2)
-            break
-        except ValueError:
-            continue
-        except (OSError, UnicodeDecodeError) as exc:
-            return f"cannot be read as a CSV of x, r rows ({exc})"
-    if data is None:
-        return "cannot be read as a CSV of x [m], r [m] rows (a header line and # comments are allowed)"
-    if len(data) < 4 or not np.all(np.isfinite(data)):
-        return "must hold at least 4 rows of two finite numbers x [m], r [m]"
-    x, r = data[:, 0].copy(), data[:, 1].copy()
-    if not np.all(np.diff(x) > 0):
-        return "x must increase strictly from row to row"
-    x.flags.writeable = False
-    r.flags.writeable = False
-    return x, r
 
 
 Irregularity = Harmonic | Psd | MeasuredProfile
@@ -453,12 +428,6 @@ def taper(x: np.ndarray, start: float, length: float) -> np.ndarray:
     step of the profile (the train starts at rest on a smooth rail)."""
     s = np.clip((x - start) / length, 0.0, 1.0) if length > 0 else (x >= start).astype(float)
     return 0.5 * (1 - np.cos(np.pi * s))
-
-
-def line_span(case) -> tuple[float, float]:
-    """The stretch of line a case's rail profile must cover: from the train's last wheelset at
-    t = 0 (1 m before it) to 1 m past the line's end."""
-    return min(0.0, float(case.train.wheelset_positions(0.0).min())) - 1.0, case.track.length + 1.0
 
 
 def raw_rail(case) -> dict | None:

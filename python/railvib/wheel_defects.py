@@ -31,6 +31,7 @@ from typing import ClassVar
 import numpy as np
 
 from .config import finite, interval, nonnegative, one_of, param, positive, positive_int
+from .csvfile import read_two_columns
 from .errors import ABSENT, CaseError
 from .geometry import wheel_drop
 
@@ -145,15 +146,12 @@ class WheelProfile:
     angle: float = param(0.0, unit="deg", doc="rotation from t = 0 until the profile's angle 0 meets the rail", check=interval(0.0, 360.0))
 
     def data(self, path: str = "train.wheel_defects") -> tuple[np.ndarray, np.ndarray]:
-        try:
-            data = np.genfromtxt(Path(self.file), delimiter=",", comments="#", invalid_raise=True)
-        except (OSError, ValueError) as exc:
-            raise CaseError(f"{path}.file", self.file, f"cannot be read as a CSV of angle [deg], radius deviation [m] rows ({exc})") from None
-        if data.ndim == 2 and np.isnan(data[0]).all():
-            data = data[1:]
-        if data.ndim != 2 or data.shape[1] < 2 or len(data) < 8 or not np.all(np.isfinite(data[:, :2])):
+        data = read_two_columns(self.file)
+        if isinstance(data, str):
+            raise CaseError(f"{path}.file", self.file, f"as a CSV of angle [deg], radius deviation [m] rows: {data}")
+        a, dev = data
+        if len(a) < 8:
             raise CaseError(f"{path}.file", self.file, "must hold at least 8 rows of two finite numbers: angle [deg], radius deviation [m]")
-        a, dev = data[:, 0], data[:, 1]
         if not np.all(np.diff(a) > 0) or a[0] < 0 or a[-1] >= 360:
             raise CaseError(f"{path}.file", self.file, "angles must increase strictly within [0, 360) deg, one turn of the wheel")
         return a, dev
