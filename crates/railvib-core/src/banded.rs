@@ -102,10 +102,128 @@ pub struct BandCholesky {
     /// the right of it). A layered track's rail rows reach back far less than its bandwidth,
     /// and the substitutions skip the zeros.
     first: Vec<usize>,
+    /// The same matrix factored from both ends at once (a long band of half-width 3): see
+    /// [`TwoEnded`].
+    two_ended: Option<TwoEnded>,
+}
+
+/// The smallest system solved from both ends: shorter ones gain nothing from two chains.
+const TWO_ENDED_MIN_ROWS: usize = 64;
+/// The half-width solved from both ends (Hermite beam elements). Measured: 0.6x the one-ended
+/// time at 3; at 4 no gain (the two windows of unknowns no longer fit in registers beside the
+/// rows), beyond it slower.
+const TWO_ENDED_P: usize = 3;
+
+/// A symmetric positive definite band factored from its two ends towards a block of `p` rows
+/// in the middle (a twisted factorization). In the order top rows `0..k`, bottom rows
+/// `n-1` down to `k+p`, middle rows `k..k+p` the matrix is
+/// `[[A_TT, 0, A_TM], [0, A_BB, A_BM], [A_MT, A_MB, A_MM]]` (no top row reaches a bottom one);
+/// its Cholesky factor is `[[L_T, 0, 0], [0, L_B, 0], [X_T, X_B, L_M]]` with `X_T = A_MT L_T^-T`
+/// nonzero only on the top's last `p` columns (and `X_B` likewise). The two substitutions of
+/// the top and the bottom are independent chains of dependent multiply-adds: run side by side,
+/// each row's wait for the one before overlaps the other's (about half the time of one chain).
+#[derive(Clone, Debug)]
+struct TwoEnded {
+    /// Top rows `0..k`.
+    k: usize,
+    /// The top's and the (reversed) bottom's substitution rows, as [`BandCholesky`] keeps them.
+    top_fwd: Vec<f64>,
+    top_bwd: Vec<f64>,
+    bot_fwd: Vec<f64>,
+    bot_bwd: Vec<f64>,
+    /// `X_T` (`p x p`, row `r` for middle row `k + r`, column `c` for unknown `k - p + c`) and
+    /// `X_B` (column `c` for unknown `k + p + c`).
+    x_top: Vec<f64>,
+    x_bot: Vec<f64>,
+    /// The inverse of the middle block's Schur complement `A_MM - X_T X_Tᵀ - X_B X_Bᵀ`.
+    s_inv: Vec<f64>,
+}
+
+impl TwoEnded {
+    fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
+        let (n, p) = (a.n, a.p);
+        let w = p + 1;
+        let k = (n - p) / 2;
+        let nb = n - k - p;
+        let top = SymBand { n: k, p, data: a.data[..k * w].to_vec() };
+        // the bottom reversed: its row i is the line's row n - 1 - i
+        let mut bot = SymBand::zeros(nb, p);
+        for i in 0..nb {
+            for slot in 0..w {
+                if i + slot >= p {
+                    bot.data[i * w + slot] = a.get(n - 1 - i, n - 1 - (i + slot - p));
+                }
+            }
+        }
+        let shift = |e: CoreError, at: &dyn Fn(usize) -> usize| match e {
+            CoreError::NotPositiveDefinite { matrix, row } => CoreError::NotPositiveDefinite { matrix, row: at(row) },
+            other => other,
+        };
+        let lt = BandCholesky::factor_one_end(&top, name).map_err(|e| shift(e, &|r| r))?;
+        let lb = BandCholesky::factor_one_end(&bot, name).map_err(|e| shift(e, &|r| n - 1 - r))?;
+        // X_T[r][c] = (L_T^-1 A_TM e_r)[k - p + c], X_B[r][c] = (L_B^-1 A_BM e_r)[nb - 1 - c]
+        let (mut x_top, mut x_bot) = (vec![0.0; p * p], vec![0.0; p * p]);
+        for r in 0..p {
+            let mut y: Vec<f64> = (0..k).map(|i| a.get(i, k + r)).collect();
+            forward_generic(&lt.fwd, p, &mut y);
+            let mut z: Vec<f64> = (0..nb).map(|i| a.get(n - 1 - i, k + r)).collect();
+            forward_generic(&lb.fwd, p, &mut z);
+            for c in 0..p {
+                x_top[r * p + c] = y[k - p + c];
+                x_bot[r * p + c] = z[nb - 1 - c];
+            }
+        }
+        let mut s = vec![0.0; p * p];
+        for r in 0..p {
+            for q in 0..p {
+                let dot = |x: &[f64]| (0..p).map(|c| x[r * p + c] * x[q * p + c]).sum::<f64>();
+                s[r * p + q] = a.get(k + r, k + q) - dot(&x_top) - dot(&x_bot);
+            }
+        }
+        let mut middle = SymBand::zeros(p, p);
+        for i in 0..p {
+            for j in 0..=i {
+                middle.data[i * w + (j + p - i)] = s[i * p + j];
+            }
+        }
+        let lm = BandCholesky::factor_one_end(&middle, name).map_err(|e| shift(e, &|r| k + r))?;
+        let mut s_inv = vec![0.0; p * p];
+        for q in 0..p {
+            let mut e = vec![0.0; p];
+            e[q] = 1.0;
+            lm.solve_generic(&mut e);
+            for r in 0..p {
+                s_inv[r * p + q] = e[r];
+            }
+        }
+        Ok(TwoEnded { k, top_fwd: lt.fwd, top_bwd: lt.bwd, bot_fwd: lb.fwd, bot_bwd: lb.bwd, x_top, x_bot, s_inv })
+    }
+}
+
+/// `x = L^-1 x` over the pre-divided forward rows of any half-width (factoring only).
+fn forward_generic(fwd: &[f64], p: usize, x: &mut [f64]) {
+    let w = p + 1;
+    for i in 0..x.len() {
+        let mut s = x[i] * fwd[i * w + p];
+        for j in i.saturating_sub(p)..i {
+            s -= fwd[i * w + (j + p - i)] * x[j];
+        }
+        x[i] = s;
+    }
 }
 
 impl BandCholesky {
     pub fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
+        let mut f = Self::factor_one_end(a, name)?;
+        if a.n >= TWO_ENDED_MIN_ROWS.max(8 * a.p) && a.p == TWO_ENDED_P {
+            f.two_ended = Some(TwoEnded::factor(a, name)?);
+        }
+        Ok(f)
+    }
+
+    /// The factor from the first row on (what [`BandCholesky::factor`] also checks the
+    /// matrix with: its errors name the row of the line).
+    fn factor_one_end(a: &SymBand, name: &str) -> Result<Self, CoreError> {
         let (n, p) = (a.n, a.p);
         let w = p + 1;
         let first: Vec<usize> = (0..n).map(|i| (i.saturating_sub(p)..i).find(|&j| a.data[i * w + (j + p - i)] != 0.0).unwrap_or(i)).collect();
@@ -154,7 +272,7 @@ impl BandCholesky {
                 bwd[i * w + k] *= d;
             }
         }
-        Ok(BandCholesky { n, p, fwd, bwd, scatter, first })
+        Ok(BandCholesky { n, p, fwd, bwd, scatter, first, two_ended: None })
     }
 
     pub fn n(&self) -> usize {
@@ -163,6 +281,14 @@ impl BandCholesky {
 
     /// Solve `A x = b` in place.
     pub fn solve_in_place(&self, x: &mut [f64]) {
+        match &self.two_ended {
+            Some(t) => two_ended::<TWO_ENDED_P>(t, &mut x[..self.n]),
+            None => self.solve_one_end(x),
+        }
+    }
+
+    /// Solve `A x = b` in place by the factor from the first row on.
+    fn solve_one_end(&self, x: &mut [f64]) {
         match self.p {
             3 => self.solve_p3(x),
             4 => self.solve_fixed::<4>(x),
@@ -320,6 +446,127 @@ unsafe fn solve_fixed_fma<const P: usize>(fwd: &[f64], bwd: &[f64], x: &mut [f64
     solve_fixed_body::<P>(fwd, bwd, x, |a: f64, b: f64, c: f64| a.mul_add(b, c))
 }
 
+/// Solve by a [`TwoEnded`] factor: the top's and the bottom's substitutions side by side.
+fn two_ended<const P: usize>(t: &TwoEnded, x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports FMA, checked just above.
+            unsafe { two_ended_fma::<P>(t, x) };
+            return;
+        }
+    }
+    two_ended_body::<P>(t, x, |a: f64, b: f64, c: f64| a * b + c);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn two_ended_fma<const P: usize>(t: &TwoEnded, x: &mut [f64]) {
+    two_ended_body::<P>(t, x, |a: f64, b: f64, c: f64| a.mul_add(b, c))
+}
+
+/// One substitution row over pre-divided `r` (`P + 1` slots, the last the inverse diagonal):
+/// `win[k]` holds the unknown `k + 1` rows back, `far(k)` the slot multiplying it; the
+/// farthest term first, so that only the last multiply-add waits for the row before. The
+/// window goes in and out by value (kept in registers: shifting an array in place made
+/// the compiler spill it and stall on the partial store forwarding).
+#[inline(always)]
+fn sub_row<const P: usize>(r: &[f64], b: f64, win: [f64; P], far: impl Fn(usize) -> usize, fma: &impl Fn(f64, f64, f64) -> f64) -> (f64, [f64; P]) {
+    let mut s = b * r[P];
+    for k in (0..P).rev() {
+        s = fma(-r[far(k)], win[k], s);
+    }
+    (s, std::array::from_fn(|k| if k == 0 { s } else { win[k - 1] }))
+}
+
+#[inline(always)]
+fn two_ended_body<const P: usize>(t: &TwoEnded, x: &mut [f64], fma: impl Fn(f64, f64, f64) -> f64) {
+    let w = P + 1;
+    let n = x.len();
+    let k = t.k;
+    let nb = n - k - P;
+    let (tf, bf) = (&t.top_fwd[..k * w], &t.bot_fwd[..nb * w]);
+    let (tb, bb) = (&t.top_bwd[..k * w], &t.bot_bwd[..nb * w]);
+    let fwd_slot = |j: usize| P - 1 - j;
+    let bwd_slot = |j: usize| j;
+    // forward: the top from row 0 down, the bottom from row n - 1 up (its row i), side by side
+    let (mut wt, mut wb) = ([0.0f64; P], [0.0f64; P]);
+    let common = k.min(nb);
+    // P rows a round: the window's rotation comes back to its registers (no moves)
+    let rounds = common / P;
+    let (tf_r, bf_r) = (&tf[..rounds * P * w], &bf[..rounds * P * w]);
+    let (x_top, x_rest) = x.split_at_mut(rounds * P);
+    let rest_len = x_rest.len();
+    let x_bot = &mut x_rest[rest_len - rounds * P..];
+    for q in 0..rounds {
+        for u in 0..P {
+            let i = q * P + u;
+            let j = x_bot.len() - 1 - i;
+            (x_top[i], wt) = sub_row::<P>(&tf_r[i * w..i * w + w], x_top[i], wt, fwd_slot, &fma);
+            (x_bot[j], wb) = sub_row::<P>(&bf_r[i * w..i * w + w], x_bot[j], wb, fwd_slot, &fma);
+        }
+    }
+    for i in rounds * P..common {
+        (x[i], wt) = sub_row::<P>(&tf[i * w..i * w + w], x[i], wt, fwd_slot, &fma);
+        (x[n - 1 - i], wb) = sub_row::<P>(&bf[i * w..i * w + w], x[n - 1 - i], wb, fwd_slot, &fma);
+    }
+    for i in common..k {
+        (x[i], wt) = sub_row::<P>(&tf[i * w..i * w + w], x[i], wt, fwd_slot, &fma);
+    }
+    for i in common..nb {
+        (x[n - 1 - i], wb) = sub_row::<P>(&bf[i * w..i * w + w], x[n - 1 - i], wb, fwd_slot, &fma);
+    }
+    // the middle: x_M = S^-1 (b_M - X_T z_T - X_B z_B), then z_T -= X_Tᵀ x_M (and z_B)
+    let mut r = [0.0f64; P];
+    for (m, rm) in r.iter_mut().enumerate() {
+        let mut s = x[k + m];
+        for c in 0..P {
+            s -= t.x_top[m * P + c] * x[k - P + c] + t.x_bot[m * P + c] * x[k + P + c];
+        }
+        *rm = s;
+    }
+    for m in 0..P {
+        x[k + m] = (0..P).fold(0.0, |s, q| fma(t.s_inv[m * P + q], r[q], s));
+    }
+    for c in 0..P {
+        let (mut dt, mut db) = (0.0, 0.0);
+        for m in 0..P {
+            dt += t.x_top[m * P + c] * x[k + m];
+            db += t.x_bot[m * P + c] * x[k + m];
+        }
+        x[k - P + c] -= dt;
+        x[k + P + c] -= db;
+    }
+    // backward: both from the middle out
+    let (mut wt, mut wb) = ([0.0f64; P], [0.0f64; P]);
+    {
+        // P rows a round, as forward
+        let (x_top, x_rest) = x.split_at_mut(k);
+        let x_bot = &mut x_rest[P..];
+        for q in 0..rounds {
+            for u in 0..P {
+                let i = q * P + u;
+                let (it, ib) = (k - 1 - i, nb - 1 - i);
+                (x_top[it], wt) = sub_row::<P>(&tb[it * w..it * w + w], x_top[it], wt, bwd_slot, &fma);
+                (x_bot[i], wb) = sub_row::<P>(&bb[ib * w..ib * w + w], x_bot[i], wb, bwd_slot, &fma);
+            }
+        }
+    }
+    for i in rounds * P..common {
+        let (it, ib) = (k - 1 - i, nb - 1 - i);
+        (x[it], wt) = sub_row::<P>(&tb[it * w..it * w + w], x[it], wt, bwd_slot, &fma);
+        (x[n - 1 - ib], wb) = sub_row::<P>(&bb[ib * w..ib * w + w], x[n - 1 - ib], wb, bwd_slot, &fma);
+    }
+    for i in common..k {
+        let it = k - 1 - i;
+        (x[it], wt) = sub_row::<P>(&tb[it * w..it * w + w], x[it], wt, bwd_slot, &fma);
+    }
+    for i in common..nb {
+        let ib = nb - 1 - i;
+        (x[n - 1 - ib], wb) = sub_row::<P>(&bb[ib * w..ib * w + w], x[n - 1 - ib], wb, bwd_slot, &fma);
+    }
+}
+
 fn solve_p3_plain(fwd: &[f64], bwd: &[f64], x: &mut [f64]) {
     solve_p3_body!(fwd, bwd, x, |a: f64, b: f64, c: f64| a * b + c)
 }
@@ -375,6 +622,54 @@ mod tests {
             for i in 0..57 {
                 assert!((fast[i] - x_true[i]).abs() < 1e-12, "p = {p}, row {i}: {} vs {}", fast[i], x_true[i]);
                 assert!((fast[i] - generic[i]).abs() < 1e-13, "p = {p}, row {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_long_band_solved_from_both_ends_is_the_solution() {
+        for p in 1..=11 {
+            for n in [63, 64, 65, 97, 200, 201] {
+                let a = spd(n, p);
+                let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.43).sin() + 0.1).collect();
+                let mut b = vec![0.0; n];
+                a.matvec(&x_true, &mut b);
+                let f = BandCholesky::factor(&a, "a").unwrap();
+                assert_eq!(f.two_ended.is_some(), n >= 64.max(8 * p) && p == 3, "p = {p}, n = {n}");
+                let (mut both, mut one) = (b.clone(), b.clone());
+                f.solve_in_place(&mut both);
+                f.solve_one_end(&mut one);
+                for i in 0..n {
+                    assert!((both[i] - x_true[i]).abs() < 1e-12, "p = {p}, n = {n}, row {i}: {} vs {}", both[i], x_true[i]);
+                    assert!((both[i] - one[i]).abs() < 1e-13, "p = {p}, n = {n}, row {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    #[ignore = "timing, run by hand: cargo test --release -p railvib-core two_ended_timing -- --ignored --nocapture"]
+    fn two_ended_timing() {
+        for (n, p) in [(428, 3), (2218, 3)] {
+            let a = spd(n, p);
+            let f = BandCholesky::factor(&a, "a").unwrap();
+            let b: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
+            let mut x = b.clone();
+            let reps = 20000;
+            for round in 0..3 {
+                let t = std::time::Instant::now();
+                for _ in 0..reps {
+                    x.copy_from_slice(&b);
+                    f.solve_one_end(&mut x);
+                }
+                let one = t.elapsed().as_secs_f64() / reps as f64;
+                let t = std::time::Instant::now();
+                for _ in 0..reps {
+                    x.copy_from_slice(&b);
+                    f.solve_in_place(&mut x);
+                }
+                let both = t.elapsed().as_secs_f64() / reps as f64;
+                println!("n {n} p {p} round {round}: one end {:.3} us, both ends {:.3} us, ratio {:.2}", one * 1e6, both * 1e6, both / one);
             }
         }
     }
