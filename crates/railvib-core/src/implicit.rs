@@ -293,6 +293,20 @@ impl<'a> ImplicitStepper<'a> {
             }
             w.j_lo[i] = lo.min(self.block_lo[i]);
             w.j_hi[i] = hi.max(self.block_hi[i]);
+        }
+        // a symmetric band (j in i's rows <=> i in j's: the kinematics fills both entries of a
+        // pair from one side)
+        for i in 0..m {
+            for jj in w.j_lo[i]..i {
+                w.j_hi[jj] = w.j_hi[jj].max(i);
+            }
+        }
+        for i in 0..m {
+            for jj in i + 1..=w.j_hi[i] {
+                w.j_lo[jj] = w.j_lo[jj].min(i);
+            }
+        }
+        for i in 0..m {
             band = band.max(i - w.j_lo[i]).max(w.j_hi[i] - i);
         }
         w.band = band;
@@ -327,9 +341,6 @@ impl<'a> ImplicitStepper<'a> {
             let pi = if wheel_row { &w.points[self.coupled[i]] } else { &self.hang_points[i - n_w] };
             let (wy, dwy, _) = pi.interpolate(&w.y_t);
             let whv = pi.value(&w.hv_t);
-            // the DOF range of the row's point, against which each column's support is tested
-            let row_lo = pi.dofs[..pi.len].iter().copied().min().unwrap_or(0);
-            let row_hi = pi.dofs[..pi.len].iter().copied().max().unwrap_or(0);
             if wheel_row {
                 let ji = self.coupled[i];
                 let qi = p.wheels[ji].dof.unwrap();
@@ -341,43 +352,62 @@ impl<'a> ImplicitStepper<'a> {
                 w.g0[i] = wy - supports[self.hang[i - n_w]].gap;
                 w.gd0[i] = s.a1 * wy + whv;
             }
-            for jj in w.j_lo[i]..=w.j_hi[i] {
-                // the response at row i to a unit force of unknown j, read from the cached
-                // columns of j's DOFs (and with N_i' for the convective rate)
-                let (pj, sigma) = if !HANGING || jj < n_w { (&w.points[self.coupled[jj]], 1.0) } else { (&self.hang_points[jj - n_w], -1.0) };
-                let (mut x, mut dx) = (0.0, 0.0);
+        }
+        // the responses of every pair from one block of the cached columns: A^-1 is symmetric,
+        // so x_ij = x_ji, and the convective rates N_i' A^-1 N_j^T and N_j' A^-1 N_i^T are the
+        // same block's other contractions (the band is symmetric: see `couplings`)
+        for i in 0..m {
+            let wheel_i = !HANGING || i < n_w;
+            let pi = if wheel_i { &w.points[self.coupled[i]] } else { &self.hang_points[i - n_w] };
+            // the DOF range of the row's point, against which each column's support is tested
+            let row_lo = pi.dofs[..pi.len].iter().copied().min().unwrap_or(0);
+            let row_hi = pi.dofs[..pi.len].iter().copied().max().unwrap_or(0);
+            for jj in i..=w.j_hi[i] {
+                let wheel_j = !HANGING || jj < n_w;
+                let pj = if wheel_j { &w.points[self.coupled[jj]] } else { &self.hang_points[jj - n_w] };
+                // x = N_i B N_j, dx_ij = N_i' B N_j, dx_ji = N_i B N_j' over B[k][l] = A^-1[dof_i k, dof_j l]
+                let (mut x, mut dx_ij, mut dx_ji) = (0.0, 0.0, 0.0);
                 for l in 0..pj.len {
                     let col = self.cache.get(pj.dofs[l]);
                     let (lo, hi) = (col.lo, col.lo + col.data.len());
-                    let nl = pj.n[l];
+                    let (mut tn, mut tdn) = (0.0, 0.0);
                     if row_lo >= lo && row_hi < hi {
                         // the whole row point inside the column's support (the usual case):
                         // no test per entry
                         for k in 0..pi.len {
-                            let val = nl * col.data[pi.dofs[k] - lo];
-                            x += pi.n[k] * val;
-                            dx += pi.dn[k] * val;
+                            let val = col.data[pi.dofs[k] - lo];
+                            tn += pi.n[k] * val;
+                            tdn += pi.dn[k] * val;
                         }
                     } else if row_hi >= lo && row_lo < hi {
                         for k in 0..pi.len {
                             let d = pi.dofs[k];
                             if d >= lo && d < hi {
-                                let val = nl * col.data[d - lo];
-                                x += pi.n[k] * val;
-                                dx += pi.dn[k] * val;
+                                let val = col.data[d - lo];
+                                tn += pi.n[k] * val;
+                                tdn += pi.dn[k] * val;
                             }
                         }
                     }
+                    x += pj.n[l] * tn;
+                    dx_ij += pj.n[l] * tdn;
+                    dx_ji += pj.dn[l] * tn;
                 }
-                let (gij, hij) = if wheel_row {
-                    let vv = if !HANGING || jj < n_w { self.vv[i * n_w + jj] } else { 0.0 };
-                    let g = -sigma * x - vv;
-                    (g, s.a1 * g - sigma * v * dx)
-                } else {
-                    (sigma * x, s.a1 * sigma * x)
+                // unknown j loads the track with sigma_j P_jᵀ f_j
+                let entry = |row: usize, wheel_row: bool, col: usize, wheel_col: bool, dx: f64| {
+                    let sigma = if wheel_col { 1.0 } else { -1.0 };
+                    if wheel_row {
+                        let vv = if wheel_col { self.vv[row * n_w + col] } else { 0.0 };
+                        let g = -sigma * x - vv;
+                        (g, s.a1 * g - sigma * v * dx)
+                    } else {
+                        (sigma * x, s.a1 * sigma * x)
+                    }
                 };
-                w.gm[i * m + jj] = gij;
-                w.hm[i * m + jj] = hij;
+                (w.gm[i * m + jj], w.hm[i * m + jj]) = entry(i, wheel_i, jj, wheel_j, dx_ij);
+                if jj != i {
+                    (w.gm[jj * m + i], w.hm[jj * m + i]) = entry(jj, wheel_j, i, wheel_i, dx_ji);
+                }
             }
         }
     }
