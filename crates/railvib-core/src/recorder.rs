@@ -97,22 +97,64 @@ impl Envelope {
     }
 }
 
-simd_kernel! {
-    /// Running extremes and their times; arithmetic blends rather than branches, so that the
-    /// loop vectorizes (`x (1 - s) + t s` is exact for `s` in {0, 1}).
-    fn envelope_update(values: &[f64], t: f64, max: &mut [f64], max_time: &mut [f64], min: &mut [f64], min_time: &mut [f64]) {
-        let n = values.len();
-        let (max, max_time, min, min_time) = (&mut max[..n], &mut max_time[..n], &mut min[..n], &mut min_time[..n]);
-        for i in 0..n {
-            let x = values[i];
-            let up = (x > max[i]) as u8 as f64;
-            let down = (x < min[i]) as u8 as f64;
-            max_time[i] = max_time[i] * (1.0 - up) + t * up;
-            min_time[i] = min_time[i] * (1.0 - down) + t * down;
-            max[i] = max[i].max(x);
-            min[i] = min[i].min(x);
+/// Running extremes and their times. With AVX, four entries at a time: a block none of whose
+/// values leaves its extremes (most blocks at most steps) costs its two compares only.
+fn envelope_update(values: &[f64], t: f64, max: &mut [f64], max_time: &mut [f64], min: &mut [f64], min_time: &mut [f64]) {
+    let n = values.len();
+    let (max, max_time, min, min_time) = (&mut max[..n], &mut max_time[..n], &mut min[..n], &mut min_time[..n]);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU supports AVX, checked just above; every slice has n entries.
+            let done = unsafe { envelope_blocks_avx(values, t, max, max_time, min, min_time) };
+            envelope_entries(done, values, t, max, max_time, min, min_time);
+            return;
         }
     }
+    envelope_entries(0, values, t, max, max_time, min, min_time);
+}
+
+/// The entries from `from` on, one at a time (selects rather than branches: it vectorizes).
+#[inline(always)]
+fn envelope_entries(from: usize, values: &[f64], t: f64, max: &mut [f64], max_time: &mut [f64], min: &mut [f64], min_time: &mut [f64]) {
+    for i in from..values.len() {
+        let x = values[i];
+        let (up, down) = (x > max[i], x < min[i]);
+        max_time[i] = if up { t } else { max_time[i] };
+        min_time[i] = if down { t } else { min_time[i] };
+        max[i] = if up { x } else { max[i] };
+        min[i] = if down { x } else { min[i] };
+    }
+}
+
+/// The whole blocks of four; returns the entries done. All slices must have `values.len()`
+/// entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn envelope_blocks_avx(values: &[f64], t: f64, max: &mut [f64], max_time: &mut [f64], min: &mut [f64], min_time: &mut [f64]) -> usize {
+    use std::arch::x86_64::*;
+    let n = values.len();
+    assert!(max.len() == n && max_time.len() == n && min.len() == n && min_time.len() == n);
+    let tv = _mm256_set1_pd(t);
+    let blocks = n / 4;
+    for b in 0..blocks {
+        let i = 4 * b;
+        // SAFETY (every access): i + 4 <= n, the length of every slice (asserted above)
+        let x = _mm256_loadu_pd(values.as_ptr().add(i));
+        let hi = _mm256_loadu_pd(max.as_ptr().add(i));
+        let lo = _mm256_loadu_pd(min.as_ptr().add(i));
+        let up = _mm256_cmp_pd::<_CMP_GT_OQ>(x, hi);
+        let down = _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo);
+        if _mm256_movemask_pd(_mm256_or_pd(up, down)) == 0 {
+            continue;
+        }
+        _mm256_storeu_pd(max.as_mut_ptr().add(i), _mm256_blendv_pd(hi, x, up));
+        _mm256_storeu_pd(min.as_mut_ptr().add(i), _mm256_blendv_pd(lo, x, down));
+        let (mt, nt) = (_mm256_loadu_pd(max_time.as_ptr().add(i)), _mm256_loadu_pd(min_time.as_ptr().add(i)));
+        _mm256_storeu_pd(max_time.as_mut_ptr().add(i), _mm256_blendv_pd(mt, tv, up));
+        _mm256_storeu_pd(min_time.as_mut_ptr().add(i), _mm256_blendv_pd(nt, tv, down));
+    }
+    4 * blocks
 }
 
 /// The recorder keeps its arrays over the line (its nodes and supports), whatever part of it
@@ -649,6 +691,28 @@ mod tests {
     use crate::rail::RailBeam;
     use crate::winkler::{Boundary, FoundationSegment, Ramp, WinklerBeam, WinklerSpec};
     use crate::{ContactLaw, Dofs, Problem, Vehicles};
+
+    #[test]
+    fn running_extremes_and_their_times_are_those_of_the_whole_history() {
+        // 13 entries (three blocks of four and one left over), values that rise, fall, repeat
+        // and stand still, against the extremes taken over the whole history afterwards
+        let n = 13;
+        let steps = 200;
+        let value = |i: usize, k: usize| ((i as f64 * 0.7 + k as f64 * 0.05 * (1.0 + i as f64 * 0.1)).sin() * (k as f64 / 50.0).min(2.0)).round_ties_even() * if i == 5 { 0.0 } else { 1.0 } + 0.01 * (k % 7) as f64 * (i % 3) as f64;
+        let (mut max, mut max_t, mut min, mut min_t) = (vec![f64::NEG_INFINITY; n], vec![0.0; n], vec![f64::INFINITY; n], vec![0.0; n]);
+        for k in 0..steps {
+            let v: Vec<f64> = (0..n).map(|i| value(i, k)).collect();
+            envelope_update(&v, k as f64, &mut max, &mut max_t, &mut min, &mut min_t);
+        }
+        for i in 0..n {
+            let history: Vec<f64> = (0..steps).map(|k| value(i, k)).collect();
+            let hi = history.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let lo = history.iter().copied().fold(f64::INFINITY, f64::min);
+            // the first time each extreme is reached (a later equal value does not move it)
+            let (t_hi, t_lo) = (history.iter().position(|&x| x == hi).unwrap() as f64, history.iter().position(|&x| x == lo).unwrap() as f64);
+            assert_eq!((max[i], max_t[i], min[i], min_t[i]), (hi, t_hi, lo, t_lo), "entry {i}");
+        }
+    }
 
     #[test]
     fn events_minima_envelopes_and_decimation_from_a_scripted_run() {
