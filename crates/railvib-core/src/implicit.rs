@@ -29,7 +29,7 @@ use crate::kernels::{alpha_history, alpha_update, axpy, matvec2_dia, matvec_add_
 use crate::problem::Problem;
 use crate::state::State;
 use crate::stepper::{StepReport, Stepper};
-use crate::track::RailPoint;
+use crate::track::{RailPoint, MAX_POINT_DOFS};
 use crate::vehicles::{BlockDiag, Sparse};
 use crate::CoreError;
 
@@ -98,6 +98,15 @@ struct Work {
     /// over the latter).
     band: usize,
     fill_band: usize,
+    /// Per unknown, the DOFs its point acts on and a count of their changes; per pair
+    /// `i * m + j` (`j >= i`), the block `A^-1[dofs_i k, dofs_j l]` (row-major, zero beyond
+    /// the points' DOFs and outside the columns' supports) and the counts it was taken at: a
+    /// block is gathered from the cached columns again only when a point has moved on to
+    /// other DOFs (a wheel crosses an element in tens of steps).
+    point_dofs: Vec<(usize, [usize; MAX_POINT_DOFS])>,
+    point_version: Vec<u32>,
+    pair_block: Vec<[f64; MAX_POINT_DOFS * MAX_POINT_DOFS]>,
+    pair_version: Vec<(u32, u32)>,
 
     f: Vec<f64>,
     f_prev: Vec<f64>,
@@ -168,6 +177,10 @@ impl<'a> ImplicitStepper<'a> {
             j_hi: vec![0; m],
             band: 0,
             fill_band: 0,
+            point_dofs: vec![(usize::MAX, [0; MAX_POINT_DOFS]); m],
+            point_version: vec![0; m],
+            pair_block: vec![[0.0; MAX_POINT_DOFS * MAX_POINT_DOFS]; m * m],
+            pair_version: vec![(u32::MAX, u32::MAX); m * m],
 
             f: vec![0.0; m],
             f_prev: vec![0.0; m],
@@ -265,13 +278,22 @@ impl<'a> ImplicitStepper<'a> {
         let mut point_reach: f64 = 0.0;
         for i in 0..m {
             let pt = &w.points[self.coupled[i]];
-            self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
+            let dofs = (pt.len, pt.dofs);
+            if w.point_dofs[i] != dofs {
+                // on to other DOFs: their columns, and a new count for the pairs' blocks
+                self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
+                w.point_dofs[i] = dofs;
+                w.point_version[i] = w.point_version[i].wrapping_add(1);
+            }
             point_reach = point_reach.max(self.cache.point_reach(pt));
         }
         if !self.hang.is_empty() {
             // hanging sleepers: a dense system over wheels and supports (a few rows)
-            for pt in &self.hang_points {
-                self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
+            for (k, pt) in self.hang_points.iter().enumerate() {
+                if w.point_dofs[m + k] != (pt.len, pt.dofs) {
+                    self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
+                    w.point_dofs[m + k] = (pt.len, pt.dofs);
+                }
             }
             let all = self.laws.len();
             w.j_lo.iter_mut().for_each(|x| *x = 0);
@@ -317,6 +339,26 @@ impl<'a> ImplicitStepper<'a> {
     /// `sigma_j P_jᵀ f_j` (`sigma = 1` for a wheel, `-1` for a hanging sleeper), so the responses
     /// are `sigma_j x_ij` with `x_ij = P_i A^{-1} P_jᵀ` from the cached columns.
     fn kinematics(&mut self, t1: f64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                unsafe { self.kinematics_avx(t1) };
+                return;
+            }
+        }
+        self.kinematics_any(t1)
+    }
+
+    /// The kinematics compiled for AVX2 and FMA (the pairs' contractions four wide).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn kinematics_avx(&mut self, t1: f64) {
+        self.kinematics_any(t1)
+    }
+
+    #[inline(always)]
+    fn kinematics_any(&mut self, t1: f64) {
         if self.hang.is_empty() {
             self.kinematics_of::<false>(t1)
         } else {
@@ -359,40 +401,17 @@ impl<'a> ImplicitStepper<'a> {
         for i in 0..m {
             let wheel_i = !HANGING || i < n_w;
             let pi = if wheel_i { &w.points[self.coupled[i]] } else { &self.hang_points[i - n_w] };
-            // the DOF range of the row's point, against which each column's support is tested
-            let row_lo = pi.dofs[..pi.len].iter().copied().min().unwrap_or(0);
-            let row_hi = pi.dofs[..pi.len].iter().copied().max().unwrap_or(0);
             for jj in i..=w.j_hi[i] {
                 let wheel_j = !HANGING || jj < n_w;
                 let pj = if wheel_j { &w.points[self.coupled[jj]] } else { &self.hang_points[jj - n_w] };
                 // x = N_i B N_j, dx_ij = N_i' B N_j, dx_ji = N_i B N_j' over B[k][l] = A^-1[dof_i k, dof_j l]
-                let (mut x, mut dx_ij, mut dx_ji) = (0.0, 0.0, 0.0);
-                for l in 0..pj.len {
-                    let col = self.cache.get(pj.dofs[l]);
-                    let (lo, hi) = (col.lo, col.lo + col.data.len());
-                    let (mut tn, mut tdn) = (0.0, 0.0);
-                    if row_lo >= lo && row_hi < hi {
-                        // the whole row point inside the column's support (the usual case):
-                        // no test per entry
-                        for k in 0..pi.len {
-                            let val = col.data[pi.dofs[k] - lo];
-                            tn += pi.n[k] * val;
-                            tdn += pi.dn[k] * val;
-                        }
-                    } else if row_hi >= lo && row_lo < hi {
-                        for k in 0..pi.len {
-                            let d = pi.dofs[k];
-                            if d >= lo && d < hi {
-                                let val = col.data[d - lo];
-                                tn += pi.n[k] * val;
-                                tdn += pi.dn[k] * val;
-                            }
-                        }
-                    }
-                    x += pj.n[l] * tn;
-                    dx_ij += pj.n[l] * tdn;
-                    dx_ji += pj.dn[l] * tn;
+                let slot = i * m + jj;
+                let at = (w.point_version[i], w.point_version[jj]);
+                if w.pair_version[slot] != at {
+                    w.pair_block[slot] = pair_block(&self.cache, pi, pj);
+                    w.pair_version[slot] = at;
                 }
+                let (x, dx_ij, dx_ji) = contract(&w.pair_block[slot], pi, pj);
                 // unknown j loads the track with sigma_j P_jᵀ f_j
                 let entry = |row: usize, wheel_row: bool, col: usize, wheel_col: bool, dx: f64| {
                     let sigma = if wheel_col { 1.0 } else { -1.0 };
@@ -490,6 +509,69 @@ impl<'a> ImplicitStepper<'a> {
             res_max = system.newton(&w.f, w.fill_band, &mut w.res, &mut w.jac);
         }
     }
+}
+
+/// `(N_i B N_jᵀ, N_i' B N_jᵀ, N_i B N_j'ᵀ)` of a pair's block.
+#[inline(always)]
+fn contract(b: &[f64; MAX_POINT_DOFS * MAX_POINT_DOFS], pi: &RailPoint, pj: &RailPoint) -> (f64, f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+            return unsafe { contract_avx(b, pi, pj) };
+        }
+    }
+    // the rows of B times N_i and N_i', then their products with N_j and N_j'
+    let (mut tn, mut tdn) = ([0.0; MAX_POINT_DOFS], [0.0; MAX_POINT_DOFS]);
+    for k in 0..MAX_POINT_DOFS {
+        for l in 0..MAX_POINT_DOFS {
+            tn[l] += pi.n[k] * b[k * MAX_POINT_DOFS + l];
+            tdn[l] += pi.dn[k] * b[k * MAX_POINT_DOFS + l];
+        }
+    }
+    let (mut x, mut dx_ij, mut dx_ji) = (0.0, 0.0, 0.0);
+    for l in 0..MAX_POINT_DOFS {
+        x += pj.n[l] * tn[l];
+        dx_ij += pj.n[l] * tdn[l];
+        dx_ji += pj.dn[l] * tn[l];
+    }
+    (x, dx_ij, dx_ji)
+}
+
+/// [`contract`] four wide: a row of B per register.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn contract_avx(b: &[f64; MAX_POINT_DOFS * MAX_POINT_DOFS], pi: &RailPoint, pj: &RailPoint) -> (f64, f64, f64) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(MAX_POINT_DOFS == 4, "one AVX register per row of a pair's block");
+    let (mut tn, mut tdn) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    for k in 0..4 {
+        // SAFETY: row k of the 4 x 4 block
+        let row = _mm256_loadu_pd(b.as_ptr().add(4 * k));
+        tn = _mm256_fmadd_pd(_mm256_set1_pd(pi.n[k]), row, tn);
+        tdn = _mm256_fmadd_pd(_mm256_set1_pd(pi.dn[k]), row, tdn);
+    }
+    let (nj, dnj) = (_mm256_loadu_pd(pj.n.as_ptr()), _mm256_loadu_pd(pj.dn.as_ptr()));
+    let sum = |v: __m256d| {
+        let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
+        _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)))
+    };
+    (sum(_mm256_mul_pd(nj, tn)), sum(_mm256_mul_pd(nj, tdn)), sum(_mm256_mul_pd(dnj, tn)))
+}
+
+/// `B[k][l] = A^-1[dofs_i k, dofs_j l]` from the cached columns of `pj`'s DOFs (zero beyond
+/// either point's DOFs and outside a column's support).
+fn pair_block(cache: &ColumnCache, pi: &RailPoint, pj: &RailPoint) -> [f64; MAX_POINT_DOFS * MAX_POINT_DOFS] {
+    let mut b = [0.0; MAX_POINT_DOFS * MAX_POINT_DOFS];
+    for l in 0..pj.len {
+        let col = cache.get(pj.dofs[l]);
+        for k in 0..pi.len {
+            if let Some(&val) = pi.dofs[k].checked_sub(col.lo).and_then(|d| col.data.get(d)) {
+                b[k * MAX_POINT_DOFS + l] = val;
+            }
+        }
+    }
+    b
 }
 
 impl Stepper for ImplicitStepper<'_> {
