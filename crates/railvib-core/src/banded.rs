@@ -498,12 +498,13 @@ fn two_ended_body<const P: usize>(t: &TwoEnded, x: &mut [f64], fma: impl Fn(f64,
     let (x_top, x_rest) = x.split_at_mut(rounds * P);
     let rest_len = x_rest.len();
     let x_bot = &mut x_rest[rest_len - rounds * P..];
-    for q in 0..rounds {
+    // (chunks of P rows and P unknowns: every index below is known at compile time)
+    let tops = tf_r.chunks_exact(w * P).zip(x_top.chunks_exact_mut(P));
+    let bottoms = bf_r.chunks_exact(w * P).zip(x_bot.rchunks_exact_mut(P));
+    for ((rt, xt), (rb, xb)) in tops.zip(bottoms) {
         for u in 0..P {
-            let i = q * P + u;
-            let j = x_bot.len() - 1 - i;
-            (x_top[i], wt) = sub_row::<P>(&tf_r[i * w..i * w + w], x_top[i], wt, fwd_slot, &fma);
-            (x_bot[j], wb) = sub_row::<P>(&bf_r[i * w..i * w + w], x_bot[j], wb, fwd_slot, &fma);
+            (xt[u], wt) = sub_row::<P>(&rt[u * w..u * w + w], xt[u], wt, fwd_slot, &fma);
+            (xb[P - 1 - u], wb) = sub_row::<P>(&rb[u * w..u * w + w], xb[P - 1 - u], wb, fwd_slot, &fma);
         }
     }
     for i in rounds * P..common {
@@ -543,12 +544,13 @@ fn two_ended_body<const P: usize>(t: &TwoEnded, x: &mut [f64], fma: impl Fn(f64,
         // P rows a round, as forward
         let (x_top, x_rest) = x.split_at_mut(k);
         let x_bot = &mut x_rest[P..];
-        for q in 0..rounds {
-            for u in 0..P {
-                let i = q * P + u;
-                let (it, ib) = (k - 1 - i, nb - 1 - i);
-                (x_top[it], wt) = sub_row::<P>(&tb[it * w..it * w + w], x_top[it], wt, bwd_slot, &fma);
-                (x_bot[i], wb) = sub_row::<P>(&bb[ib * w..ib * w + w], x_bot[i], wb, bwd_slot, &fma);
+        let (t_len, b_len) = (k - rounds * P, nb - rounds * P);
+        let tops = tb[t_len * w..].rchunks_exact(w * P).zip(x_top[t_len..].rchunks_exact_mut(P));
+        let bottoms = bb[b_len * w..].rchunks_exact(w * P).zip(x_bot[..rounds * P].chunks_exact_mut(P));
+        for ((rt, xt), (rb, xb)) in tops.zip(bottoms) {
+            for u in (0..P).rev() {
+                (xt[u], wt) = sub_row::<P>(&rt[u * w..u * w + w], xt[u], wt, bwd_slot, &fma);
+                (xb[P - 1 - u], wb) = sub_row::<P>(&rb[u * w..u * w + w], xb[P - 1 - u], wb, bwd_slot, &fma);
             }
         }
     }
