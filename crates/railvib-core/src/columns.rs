@@ -63,11 +63,6 @@ impl ColumnCache {
     pub fn get(&self, dof: usize) -> &Column {
         self.cols[dof].as_ref().expect("columns are computed before use")
     }
-
-    /// Largest distance from the point to one of its DOFs [m].
-    pub fn point_reach(&self, p: &RailPoint) -> f64 {
-        (0..p.len).map(|k| (self.get(p.dofs[k]).position - p.x).abs()).fold(0.0, f64::max)
-    }
 }
 
 #[cfg(test)]
@@ -96,6 +91,6 @@ mod tests {
         assert!(cache.radius > 0.0 && cache.radius <= 30.0);
         let p = beam.rail_point(c.position + 0.2);
         cache.ensure_point(&p, &chol, &beam);
-        assert!((cache.point_reach(&p) - 0.3).abs() < 1e-12);
+        assert!((0..p.len).all(|k| cache.get(p.dofs[k]).position == beam.dof_position(p.dofs[k])));
     }
 }

@@ -105,6 +105,8 @@ struct Work {
     /// other DOFs (a wheel crosses an element in tens of steps).
     point_dofs: Vec<(usize, [usize; MAX_POINT_DOFS])>,
     point_version: Vec<u32>,
+    /// Per wheel, the span of the positions of the DOFs its point acts on [m].
+    dof_span: Vec<f64>,
     pair_block: Vec<[f64; MAX_POINT_DOFS * MAX_POINT_DOFS]>,
     pair_version: Vec<(u32, u32)>,
 
@@ -179,6 +181,7 @@ impl<'a> ImplicitStepper<'a> {
             fill_band: 0,
             point_dofs: vec![(usize::MAX, [0; MAX_POINT_DOFS]); m],
             point_version: vec![0; m],
+            dof_span: vec![0.0; m],
             pair_block: vec![[0.0; MAX_POINT_DOFS * MAX_POINT_DOFS]; m * m],
             pair_version: vec![(u32::MAX, u32::MAX); m * m],
 
@@ -275,7 +278,7 @@ impl<'a> ImplicitStepper<'a> {
         let p = self.problem;
         let w = &mut self.w;
         let m = self.coupled.len();
-        let mut point_reach: f64 = 0.0;
+        let mut moved = false;
         for i in 0..m {
             let pt = &w.points[self.coupled[i]];
             let dofs = (pt.len, pt.dofs);
@@ -284,8 +287,12 @@ impl<'a> ImplicitStepper<'a> {
                 self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
                 w.point_dofs[i] = dofs;
                 w.point_version[i] = w.point_version[i].wrapping_add(1);
+                // a point lies between its DOFs: none is farther from it than their span
+                let at = |k: usize| self.cache.get(pt.dofs[k]).position;
+                let (lo, hi) = (0..pt.len).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| (lo.min(at(k)), hi.max(at(k))));
+                w.dof_span[i] = if pt.len > 0 { hi - lo } else { 0.0 };
+                moved = true;
             }
-            point_reach = point_reach.max(self.cache.point_reach(pt));
         }
         if !self.hang.is_empty() {
             // hanging sleepers: a dense system over wheels and supports (a few rows)
@@ -302,6 +309,12 @@ impl<'a> ImplicitStepper<'a> {
             w.fill_band = all - 1;
             return;
         }
+        if !moved {
+            return; // the same DOFs as the step before: the same band
+        }
+        // (a pair farther apart than this has no column entry at the other's DOFs: its
+        // coupling is exactly zero)
+        let point_reach = w.dof_span.iter().fold(0.0f64, |a, &b| a.max(b));
         let reach = self.cache.radius + 2.0 * point_reach;
         let mut band = 0usize;
         for i in 0..m {
