@@ -218,7 +218,7 @@ impl DiscreteTrack {
             }
         }
         let n = dof_pos.len();
-        let mesh = RailMesh { element: spec.rail.element(l), n_elements: n_el, origin, node_dofs, joint_dofs };
+        let mesh = RailMesh::new(spec.rail.element(l), n_el, origin, node_dofs, joint_dofs);
         // half-bandwidth: rail elements, pads and ballast, and the ballast shear links
         let mut p = 0usize;
         for e in 0..n_el {
@@ -447,6 +447,19 @@ pub(crate) mod tests {
 
     pub(crate) fn spec(n_sup: usize, per: usize, supports: Vec<SupportLayers>) -> DiscreteSpec {
         DiscreteSpec { length: 0.6 * n_sup as f64, spacing: 0.6, elements_per_spacing: per, rail: RailBeam::euler_bernoulli(1.32e7, 121.0, 0.0), supports, boundary: Boundary::Clamped, joints: Vec::new() }
+    }
+
+    #[test]
+    fn nodal_displacements_are_each_rail_nodes_own_dof() {
+        // rail DOFs interleaved with sleeper (and ballast) DOFs: runs of another stride
+        for (per, ballast_mass) in [(2, 0.0), (4, 0.0), (4, 500.0)] {
+            let beam = DiscreteTrack::assemble(spec(10, per, vec![layers(0.0, ballast_mass, 0.0); 10])).unwrap();
+            let u: Vec<f64> = (0..beam.n_dof()).map(|i| 1.0 + i as f64).collect();
+            let mut out = vec![f64::NAN; beam.node_positions().len()];
+            beam.nodal_displacements(&u, &mut out);
+            let direct: Vec<f64> = beam.mesh.node_dofs.iter().map(|d| if d[0] >= 0 { u[d[0] as usize] } else { 0.0 }).collect();
+            assert_eq!(out, direct, "{per} elements per spacing, ballast mass {ballast_mass}");
+        }
     }
 
     #[test]

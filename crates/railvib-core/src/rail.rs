@@ -281,9 +281,30 @@ pub struct RailMesh {
     /// The rail ends right of the joints: `(node, [w, ψ])` in node order (the element starting
     /// at the node takes them).
     pub joint_dofs: Vec<(usize, [i64; 2])>,
+    /// The nodes' displacement DOFs as runs `(first node, nodes, first DOF, stride)` of
+    /// evenly spaced DOFs (constrained nodes in none): the nodal displacements a strided copy.
+    w_runs: Vec<(usize, usize, usize, usize)>,
 }
 
 impl RailMesh {
+    pub fn new(element: RailElement, n_elements: usize, origin: f64, node_dofs: Vec<[i64; 2]>, joint_dofs: Vec<(usize, [i64; 2])>) -> Self {
+        let mut w_runs: Vec<(usize, usize, usize, usize)> = Vec::new();
+        for (k, d) in node_dofs.iter().enumerate() {
+            let Ok(dof) = usize::try_from(d[0]) else { continue };
+            match w_runs.last_mut() {
+                // the next node of the run, its DOF one stride on
+                Some((first, count, base, stride)) if *first + *count == k && (*count == 1 && dof > *base || *count > 1 && dof == *base + *count * *stride) => {
+                    if *count == 1 {
+                        *stride = dof - *base;
+                    }
+                    *count += 1;
+                }
+                _ => w_runs.push((k, 1, dof, 1)),
+            }
+        }
+        RailMesh { element, n_elements, origin, node_dofs, joint_dofs, w_runs }
+    }
+
     pub fn element_length(&self) -> f64 {
         self.element.l
     }
@@ -374,9 +395,26 @@ impl RailMesh {
     }
 
     pub fn nodal_displacements(&self, u: &[f64], out: &mut [f64]) {
-        for (o, d) in out.iter_mut().zip(&self.node_dofs) {
-            *o = if d[0] >= 0 { u[d[0] as usize] } else { 0.0 };
+        let n = self.node_dofs.len();
+        let out = &mut out[..n];
+        let mut next = 0; // the first node no run has written yet (constrained ones are 0)
+        for &(first, count, base, stride) in &self.w_runs {
+            out[next..first].iter_mut().for_each(|o| *o = 0.0);
+            let to = &mut out[first..first + count];
+            let from = &u[base..base + stride * (count - 1) + 1];
+            if stride == 2 {
+                // (the usual case, a beam's w and ψ: pairs of a length known at compile time)
+                for (o, pair) in to.iter_mut().zip(from.chunks(2)) {
+                    *o = pair[0];
+                }
+            } else {
+                for (o, x) in to.iter_mut().zip(from.iter().step_by(stride)) {
+                    *o = *x;
+                }
+            }
+            next = first + count;
         }
+        out[next..].iter_mut().for_each(|o| *o = 0.0);
     }
 
     pub fn node_at(&self, x: f64) -> Option<usize> {

@@ -219,7 +219,7 @@ impl WinklerBeam {
         let n = next as usize;
         let p = HALF_BANDWIDTH;
         let (mut mass, mut damping, mut stiffness) = (SymBand::zeros(n, p), SymBand::zeros(n, p), SymBand::zeros(n, p));
-        let mesh = RailMesh { element: spec.rail.element(l), n_elements: n_el, origin, node_dofs, joint_dofs };
+        let mesh = RailMesh::new(spec.rail.element(l), n_el, origin, node_dofs, joint_dofs);
         let element = mesh.element;
         let kb = element.stiffness();
         let me = element.mass();
@@ -549,6 +549,24 @@ mod tests {
             }
             let at_joint = (0..beam.n_dof()).filter(|&d| (beam.dof_position(d) - 3.0).abs() < 1e-12).count();
             assert_eq!(at_joint, 2 + extra);
+        }
+    }
+
+    #[test]
+    fn nodal_displacements_are_each_nodes_own_dof_with_joints_and_either_end() {
+        // runs of evenly spaced DOFs broken by a joint's extra DOFs and by constrained ends
+        for boundary in [Boundary::Clamped, Boundary::Pinned] {
+            for joints in [vec![], vec![crate::rail::RailJoint { x: 2.0, rotational_stiffness: 1e6, shear_stiffness: 1e9 }, crate::rail::RailJoint { x: 4.5, rotational_stiffness: 0.0, shear_stiffness: f64::INFINITY }]] {
+                let mut s = spec(14, 1e8, boundary);
+                s.joints = joints;
+                let beam = WinklerBeam::assemble(s).unwrap();
+                let u: Vec<f64> = (0..beam.n_dof()).map(|i| 1.0 + i as f64).collect();
+                let mut out = vec![f64::NAN; beam.node_positions().len()];
+                beam.nodal_displacements(&u, &mut out);
+                for (k, d) in beam.mesh.node_dofs.iter().enumerate() {
+                    assert_eq!(out[k], if d[0] >= 0 { u[d[0] as usize] } else { 0.0 }, "{boundary:?}, node {k}");
+                }
+            }
         }
     }
 
