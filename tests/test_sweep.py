@@ -108,3 +108,39 @@ def test_a_sweep_passes_its_run_warnings_on_once_with_the_cases():
     summary = run_warning_summary(ds)
     assert any("tension" in line and "train.speed = 20" in line for line in summary), summary
     assert not any("never reach" in line for line in summary)  # the case's own warnings are said before the sweep
+
+
+def test_the_case_store_gives_back_every_metric_as_it_was_written(tmp_path):
+    """A finished case's metrics come back from its file with their values (NaN, infinities,
+    the largest exact integers), types and shapes; a store written in the earlier layout (one
+    variable per metric) is read too, so that --resume keeps its finished cases."""
+    import netCDF4
+
+    from railvib.run.store import CaseStore
+
+    metrics = {
+        "peak_max_percent": np.array([101.5, np.nan, 99.0, np.inf]),
+        "contact_loss_count": np.array([0, 3, 2**53, 7], dtype=np.int64),
+        "onset": np.float64(-np.inf),
+        "newton_iterations_per_step": np.float64(1.25),
+        "runs": np.int32(4),
+        "lost": np.array([True, False, False, True]),
+    }
+    store = CaseStore(tmp_path / "cases")
+    store.save("k", metrics, 1, "diverged at 0.2 s", "a warning")
+    back, status, message, warnings = store.load("k")
+    assert (status, message, warnings) == (1, "diverged at 0.2 s", "a warning")
+    assert list(back) == list(metrics)
+    for name, value in metrics.items():
+        got = back[name]
+        assert np.shape(got) == np.shape(value) and np.asarray(got).dtype == np.asarray(value).dtype, name
+        np.testing.assert_array_equal(got, value)
+    # the earlier layout
+    with netCDF4.Dataset(store.path("old"), "w") as f:
+        f.createDimension("wheelset", 4)
+        f.createVariable("peak_max_percent", "f8", ("wheelset",))[...] = metrics["peak_max_percent"]
+        f.createVariable("onset", "f8", ())[...] = 2.5
+        f.setncatts({"status": 0, "message": "", "key": "old", "run_warnings": ""})
+    old, status, _, _ = store.load("old")
+    np.testing.assert_array_equal(old["peak_max_percent"], metrics["peak_max_percent"])
+    assert (float(old["onset"]), status) == (2.5, 0)

@@ -41,11 +41,29 @@ class CaseStore:
         return self.path(key).is_file()
 
     def save(self, key: str, metrics: dict[str, np.ndarray], status: int, message: str, warnings: str = "") -> Path:
+        """Write a finished case: its metrics packed into one variable ``metrics`` (one row per
+        metric, the per-wheelset ones across ``entry``, a scalar in entry 0), their names,
+        shapes and types in attributes. One variable instead of one per metric: a case's file
+        takes about a millisecond to write instead of 14 (the netCDF library's cost is per
+        variable) and as long to read back on --resume."""
         from ..outputs.netcdf import write_variables
 
-        data = {name: (("wheelset",) if np.ndim(v) == 1 else (), np.asarray(v), {}) for name, v in metrics.items()}
-        attrs = {"status": int(status), "message": message, "key": key, "run_warnings": warnings}
-        return write_variables({}, data, attrs, self.path(key), compress=False)
+        names = list(metrics)
+        values = [np.asarray(metrics[name]) for name in names]
+        width = max([v.size for v in values] + [1])
+        packed = np.zeros((len(names), width))
+        for row, v in zip(packed, values):
+            row[: v.size] = v.ravel()
+        attrs = {
+            "status": int(status),
+            "message": message,
+            "key": key,
+            "run_warnings": warnings,
+            "metric_names": " ".join(names),
+            "metric_sizes": np.array([-1 if v.ndim == 0 else v.size for v in values], dtype=np.int64),
+            "metric_types": " ".join(v.dtype.str for v in values),
+        }
+        return write_variables({}, {"metrics": (("metric", "entry"), packed, {})}, attrs, self.path(key), compress=False)
 
     def load(self, key: str) -> tuple[dict[str, np.ndarray], int, str, str]:
         import netCDF4
@@ -55,8 +73,14 @@ class CaseStore:
         try:
             with NETCDF_LOCK, netCDF4.Dataset(self.path(key)) as f:
                 f.set_auto_mask(False)
-                metrics = {name: np.array(var[...]) for name, var in f.variables.items()}
                 attrs = {k: f.getncattr(k) for k in f.ncattrs()}
+                if "metric_names" in attrs:
+                    packed = np.array(f.variables["metrics"][...])
+                    names = str(attrs["metric_names"]).split()
+                    sizes, types = np.atleast_1d(attrs["metric_sizes"]), str(attrs["metric_types"]).split()
+                    metrics = {name: (row[0] if size < 0 else row[:size]).astype(np.dtype(t)) for name, row, size, t in zip(names, packed, sizes, types)}
+                else:  # a store written before the packed layout: one variable per metric
+                    metrics = {name: np.array(var[...]) for name, var in f.variables.items()}
             return metrics, int(attrs["status"]), str(attrs["message"]), str(attrs.get("run_warnings", ""))
         except Exception as exc:  # a damaged file: treat the case as not done
             raise KeyError(key) from exc
