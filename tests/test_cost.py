@@ -57,7 +57,7 @@ def test_the_estimate_grows_with_the_keys_that_drive_it(reference_case):
     [
         (["--set", "track.element_length=0.001"], "track.element_length"),  # columns: about 50 GB
         (["--set", "solver.time_step=1e-7"], "solver.time_step"),  # 17 million recorded steps
-        (["--set", "solver.time_step=2e-7", "--set", "track.element_length=0.01", "--set", "output.every=100000", "--set", "output.field_every=0"], "solver.time_step"),  # hours
+        (["--set", "solver.time_step=5e-8", "--set", "track.element_length=0.01", "--set", "output.every=100000", "--set", "output.field_every=0"], "solver.time_step"),  # about 3 hours
     ],
 )
 def test_a_run_beyond_the_limits_is_refused_by_its_driving_key(options, field, tmp_path, monkeypatch, capsys):

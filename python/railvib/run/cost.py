@@ -31,8 +31,12 @@ MEMORY_SHARE = 0.8
 # cases on one core of the 2-core reference machine (docs/choices.md), a discrete track's
 # wider band costing more per DOF
 _STEP_FIXED = 3e-6
-_STEP_PER_DOF = {"winkler": 3e-8, "discrete": 5e-8}
+_STEP_PER_DOF = {"winkler": 1.5e-8, "discrete": 5e-8}
 _STEP_PER_WHEELSET = 1.5e-6
+# a cached column of the inverse: one banded solve over the track (a beam's band from both
+# ends, a discrete track's from one), per track DOF; measured on a 5 mm mesh of the reference
+# case (40 002 DOF): 1.3e-8 s per DOF-step with the train standing, about 5e-9 s per DOF a column
+_COLUMN_PER_DOF = {"winkler": 6e-9, "discrete": 1.5e-8}
 _BASE_MEMORY = 1.5e8  # the interpreter, numpy, the core and the writer [bytes]
 
 
@@ -140,7 +144,7 @@ def estimate(case: Case) -> Cost:
     kept = reached if track.window is None else min(reached, length)
     n_columns = reached * 2.0 / track.element_length
     column_memory = 8.0 * kept * 2.0 / track.element_length * column_support(case) * dofs_per_m
-    column_seconds = n_columns * n_track * 1.5e-8
+    column_seconds = n_columns * n_track * _COLUMN_PER_DOF.get(case.track.model, 1.5e-8)
     if case.solver.scheme == "zhai":  # the explicit scheme caches no columns
         column_memory = column_seconds = 0.0
     band = 9 if case.track.model == "discrete" else 7
