@@ -107,6 +107,8 @@ struct Work {
     point_version: Vec<u32>,
     /// Per wheel, the span of the positions of the DOFs its point acts on [m].
     dof_span: Vec<f64>,
+    /// Per coupled wheel, this step's profile `(r, dr/dx)` under it.
+    profile: Vec<(f64, f64)>,
     pair_block: Vec<[f64; MAX_POINT_DOFS * MAX_POINT_DOFS]>,
     pair_version: Vec<(u32, u32)>,
 
@@ -182,6 +184,7 @@ impl<'a> ImplicitStepper<'a> {
             point_dofs: vec![(usize::MAX, [0; MAX_POINT_DOFS]); m],
             point_version: vec![0; m],
             dof_span: vec![0.0; m],
+            profile: vec![(0.0, 0.0); m],
             pair_block: vec![[0.0; MAX_POINT_DOFS * MAX_POINT_DOFS]; m * m],
             pair_version: vec![(u32::MAX, u32::MAX); m * m],
 
@@ -391,6 +394,14 @@ impl<'a> ImplicitStepper<'a> {
         let v = p.motion.speed_at(t1);
         let smooth = p.excitation.is_smooth();
         let supports = p.track.supports();
+        if !smooth {
+            // every wheel's rail and wheel profile first, in a loop of their own: their
+            // samples lie far apart in memory (a line's profile), and the misses overlap
+            for i in 0..n_w {
+                let ji = self.coupled[i];
+                w.profile[i] = p.excitation.profile(ji, w.points[ji].x, t1);
+            }
+        }
         for i in 0..m {
             let wheel_row = !HANGING || i < n_w;
             let pi = if wheel_row { &w.points[self.coupled[i]] } else { &self.hang_points[i - n_w] };
@@ -399,7 +410,7 @@ impl<'a> ImplicitStepper<'a> {
             if wheel_row {
                 let ji = self.coupled[i];
                 let qi = p.wheels[ji].dof.unwrap();
-                let (r, dr) = if smooth { (0.0, 0.0) } else { p.excitation.profile(ji, pi.x, t1) };
+                let (r, dr) = if smooth { (0.0, 0.0) } else { w.profile[i] };
                 let g_free = w.y_v[qi] - wy;
                 w.g0[i] = g_free - r;
                 w.gd0[i] = s.a1 * g_free + (w.hv_v[qi] - whv) - v * dwy - v * dr;

@@ -75,18 +75,83 @@ unsafe fn dia_avx2(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [
     dia_body(a, x, b, z, y, f64::mul_add)
 }
 
-/// `y = A x + B z` for two banded matrices stored by diagonals.
+/// `y = A x + B z` for two banded matrices stored by diagonals (symmetric ones, as
+/// [`Diagonals::from_sym`] makes them).
 pub fn matvec2_dia(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
     assert!(x.len() >= a.n && z.len() >= a.n && y.len() >= a.n && b.n == a.n && b.p == a.p);
+    let sym3 = a.p == 3 && a.n > 6;
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            unsafe { dia_avx2(a, x, b, z, y) };
+            unsafe {
+                if sym3 {
+                    sym3_avx2(a, x, b, z, y)
+                } else {
+                    dia_avx2(a, x, b, z, y)
+                }
+            };
             return;
         }
     }
-    dia_body(a, x, b, z, y, |p, q, r| p * q + r)
+    if sym3 {
+        sym3_body(a, x, b, z, y, |p, q, r| p * q + r)
+    } else {
+        dia_body(a, x, b, z, y, |p, q, r| p * q + r)
+    }
+}
+
+/// Half-width 3 (a beam's band), both matrices symmetric: one pass over the rows, each row's
+/// sum in a register, and only the upper diagonals read (`A[i, i-o] = A[i-o, i]`): half the
+/// matrix bytes of the pass per diagonal.
+#[inline(always)]
+fn sym3_body(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64], fma: impl Fn(f64, f64, f64) -> f64) {
+    let n = a.n;
+    let (a0, a1, a2, a3) = (&a.diag[3][..n], &a.diag[4][..n], &a.diag[5][..n], &a.diag[6][..n]);
+    let (b0, b1, b2, b3) = (&b.diag[3][..n], &b.diag[4][..n], &b.diag[5][..n], &b.diag[6][..n]);
+    let (x, z, y) = (&x[..n], &z[..n], &mut y[..n]);
+    // the first and last three rows, whose band leaves the matrix
+    let edge = |i: usize| {
+        let mut s = a0[i] * x[i];
+        s = fma(b0[i], z[i], s);
+        for (o, (ao, bo)) in [(1, (a1, b1)), (2, (a2, b2)), (3, (a3, b3))] {
+            if i + o < n {
+                s = fma(ao[i], x[i + o], s);
+                s = fma(bo[i], z[i + o], s);
+            }
+            if i >= o {
+                s = fma(ao[i - o], x[i - o], s);
+                s = fma(bo[i - o], z[i - o], s);
+            }
+        }
+        s
+    };
+    for i in (0..3).chain(n - 3..n) {
+        y[i] = edge(i);
+    }
+    for i in 3..n - 3 {
+        let mut s = a0[i] * x[i];
+        s = fma(b0[i], z[i], s);
+        s = fma(a1[i], x[i + 1], s);
+        s = fma(b1[i], z[i + 1], s);
+        s = fma(a1[i - 1], x[i - 1], s);
+        s = fma(b1[i - 1], z[i - 1], s);
+        s = fma(a2[i], x[i + 2], s);
+        s = fma(b2[i], z[i + 2], s);
+        s = fma(a2[i - 2], x[i - 2], s);
+        s = fma(b2[i - 2], z[i - 2], s);
+        s = fma(a3[i], x[i + 3], s);
+        s = fma(b3[i], z[i + 3], s);
+        s = fma(a3[i - 3], x[i - 3], s);
+        s = fma(b3[i - 3], z[i - 3], s);
+        y[i] = s;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sym3_avx2(a: &Diagonals, x: &[f64], b: &Diagonals, z: &[f64], y: &mut [f64]) {
+    sym3_body(a, x, b, z, y, f64::mul_add)
 }
 
 simd_kernel! {
@@ -190,26 +255,27 @@ mod tests {
 
     #[test]
     fn diagonal_product_matches_band_product() {
-        let n = 23;
-        let p = 3;
-        let mut a = SymBand::zeros(n, p);
-        let mut b = SymBand::zeros(n, p);
-        for i in 0..n {
-            for k in 0..=p {
-                if i + k >= p {
-                    a.data[i * (p + 1) + k] = 1.0 + (i * 7 + k) as f64 * 0.01;
-                    b.data[i * (p + 1) + k] = -0.5 + (i + 3 * k) as f64 * 0.02;
+        // half-width 3 (one pass over the upper diagonals) at lengths about its edges, and 5
+        for (n, p) in [(7, 3), (8, 3), (23, 3), (100, 3), (23, 5)] {
+            let mut a = SymBand::zeros(n, p);
+            let mut b = SymBand::zeros(n, p);
+            for i in 0..n {
+                for k in 0..=p {
+                    if i + k >= p {
+                        a.data[i * (p + 1) + k] = 1.0 + (i * 7 + k) as f64 * 0.01;
+                        b.data[i * (p + 1) + k] = -0.5 + (i + 3 * k) as f64 * 0.02;
+                    }
                 }
             }
-        }
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-        let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
-        let mut y1 = vec![0.0; n];
-        let mut y2 = vec![0.0; n];
-        matvec2(&a, &x, &b, &z, &mut y1);
-        matvec2_dia(&Diagonals::from_sym(&a), &x, &Diagonals::from_sym(&b), &z, &mut y2);
-        for i in 0..n {
-            assert!((y1[i] - y2[i]).abs() < 1e-13);
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+            let mut y1 = vec![0.0; n];
+            let mut y2 = vec![f64::NAN; n];
+            matvec2(&a, &x, &b, &z, &mut y1);
+            matvec2_dia(&Diagonals::from_sym(&a), &x, &Diagonals::from_sym(&b), &z, &mut y2);
+            for i in 0..n {
+                assert!((y1[i] - y2[i]).abs() < 1e-13, "n = {n}, p = {p}, row {i}: {} vs {}", y1[i], y2[i]);
+            }
         }
     }
 
