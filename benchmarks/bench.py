@@ -207,9 +207,10 @@ def track_model_rows(repeat):
 def window_rows(repeat, steps):
     """The 16-car train (64 wheelsets) of the long-train example at 80 m/s over FRA class 4 track
     on a co-moving window (+-30 m), the line 1, 10 and 100 km long, and the whole line modelled
-    (1 and 10 km) side by side: the cost of a step is the difference of runs of 3N and N steps
-    over 2N (what a run's length adds), the fixed cost (line definition, irregularity synthesis,
-    first assembly, outputs over the line) is the rest."""
+    (1 and 10 km) side by side: the cost of a step is the difference of runs of 5N and N steps
+    over 4N (what a run's length adds; a long difference, steady against this machine's noise),
+    the fixed cost (line definition, irregularity synthesis, first assembly, outputs over the
+    line) is the rest."""
     import dataclasses
 
     base = railvib.example_case("long-train")
@@ -220,10 +221,10 @@ def window_rows(repeat, steps):
         track = dataclasses.replace(base.track, length=length, foundation=(railvib.FoundationSegment(start=0.0, end=length, stiffness=1.3e8, damping=2.8667e5),), window=railvib.Window() if window else None)
         case = dataclasses.replace(base, track=track, train=dataclasses.replace(base.train, start_position=extent + 1.0))
         times = {}
-        for n in (steps, 3 * steps):
+        for n in (steps, 5 * steps):
             c = case.with_overrides({"solver.end_time": n * case.solver.time_step, "output.sections": [extent + 100.0]})
             times[n], res = best_solver_time(c, repeat)
-        per_step = (times[3 * steps] - times[steps]) / (2 * steps)
+        per_step = (times[5 * steps] - times[steps]) / (4 * steps)
         out.append({"line_km": km, "window": window, "n_dof": res.n_dof, "window_shifts": res.window_shifts, "us_per_step": 1e6 * per_step, "fixed_s": times[steps] - steps * per_step, "real_time_factor": case.solver.time_step / per_step})
     return out
 
@@ -317,7 +318,7 @@ def main():
     assembly = {km: assembly_seconds(km, max(1, args.repeat // 2)) for km in ((1, 10) if args.quick else (1, 10, 100))}
 
     sweep = None if args.quick else sweep_efficiency(base, whole)
-    window = window_rows(max(1, args.repeat // 2), max(args.steps, 1000))
+    window = window_rows(max(1, args.repeat - 2), max(args.steps, 1000))
     memory = {law: peak_memory_mb(law) for law in sorted(railvib.CONTACT_LAWS)}
     cli = cli_overhead(base, max(1, min(args.repeat, 3)))
 
