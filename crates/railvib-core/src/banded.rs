@@ -216,7 +216,9 @@ impl BandCholesky {
     pub fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
         let mut f = Self::factor_one_end(a, name)?;
         if a.n >= TWO_ENDED_MIN_ROWS.max(8 * a.p) && a.p == TWO_ENDED_P {
-            f.two_ended = Some(TwoEnded::factor(a, name)?);
+            // (a matrix the one-ended factor takes but whose middle block rounds to not
+            // positive definite is solved from one end)
+            f.two_ended = TwoEnded::factor(a, name).ok();
         }
         Ok(f)
     }

@@ -105,8 +105,6 @@ struct Work {
     /// other DOFs (a wheel crosses an element in tens of steps).
     point_dofs: Vec<(usize, [usize; MAX_POINT_DOFS])>,
     point_version: Vec<u32>,
-    /// Per wheel, the span of the positions of the DOFs its point acts on [m].
-    dof_span: Vec<f64>,
     /// Per coupled wheel, this step's profile `(r, dr/dx)` under it.
     profile: Vec<(f64, f64)>,
     pair_block: Vec<[f64; MAX_POINT_DOFS * MAX_POINT_DOFS]>,
@@ -183,7 +181,6 @@ impl<'a> ImplicitStepper<'a> {
             fill_band: 0,
             point_dofs: vec![(usize::MAX, [0; MAX_POINT_DOFS]); m],
             point_version: vec![0; m],
-            dof_span: vec![0.0; m],
             profile: vec![(0.0, 0.0); m],
             pair_block: vec![[0.0; MAX_POINT_DOFS * MAX_POINT_DOFS]; m * m],
             pair_version: vec![(u32::MAX, u32::MAX); m * m],
@@ -290,10 +287,6 @@ impl<'a> ImplicitStepper<'a> {
                 self.cache.ensure_point(pt, &self.chol, p.track.as_ref());
                 w.point_dofs[i] = dofs;
                 w.point_version[i] = w.point_version[i].wrapping_add(1);
-                // a point lies between its DOFs: none is farther from it than their span
-                let at = |k: usize| self.cache.get(pt.dofs[k]).position;
-                let (lo, hi) = (0..pt.len).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| (lo.min(at(k)), hi.max(at(k))));
-                w.dof_span[i] = if pt.len > 0 { hi - lo } else { 0.0 };
                 moved = true;
             }
         }
@@ -315,9 +308,10 @@ impl<'a> ImplicitStepper<'a> {
         if !moved {
             return; // the same DOFs as the step before: the same band
         }
-        // (a pair farther apart than this has no column entry at the other's DOFs: its
-        // coupling is exactly zero)
-        let point_reach = w.dof_span.iter().fold(0.0f64, |a, &b| a.max(b));
+        // a point acts on DOFs of its own element's nodes, none farther from it than one
+        // element (at a clamped end all of them at one node): a pair farther apart than this
+        // reach has no column entry at the other's DOFs, its coupling is exactly zero
+        let point_reach = p.track.line().node_spacing;
         let reach = self.cache.radius + 2.0 * point_reach;
         let mut band = 0usize;
         for i in 0..m {
