@@ -43,7 +43,8 @@ class CaseStore:
     def save(self, key: str, metrics: dict[str, np.ndarray], status: int, message: str, warnings: str = "") -> Path:
         """Write a finished case: its metrics packed into one variable ``metrics`` (one row per
         metric, the per-wheelset ones across ``entry``, a scalar in entry 0), their names,
-        shapes and types in attributes. One variable instead of one per metric: a case's file
+        shapes and types in attributes (a metric is a number or a per-wheelset array of numbers;
+        as doubles, integers are exact to 2^53). One variable instead of one per metric: a case's file
         takes about a millisecond to write instead of 14 (the netCDF library's cost is per
         variable) and as long to read back on --resume."""
         from ..outputs.netcdf import write_variables
