@@ -140,7 +140,9 @@ struct TwoEnded {
 }
 
 impl TwoEnded {
-    fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
+    /// `None` where a block is not positive definite to round-off (the caller then solves
+    /// from one end: the whole matrix was checked by the one-ended factor).
+    fn factor(a: &SymBand) -> Option<Self> {
         let (n, p) = (a.n, a.p);
         let w = p + 1;
         let k = (n - p) / 2;
@@ -155,19 +157,15 @@ impl TwoEnded {
                 }
             }
         }
-        let shift = |e: CoreError, at: &dyn Fn(usize) -> usize| match e {
-            CoreError::NotPositiveDefinite { matrix, row } => CoreError::NotPositiveDefinite { matrix, row: at(row) },
-            other => other,
-        };
-        let lt = BandCholesky::factor_one_end(&top, name).map_err(|e| shift(e, &|r| r))?;
-        let lb = BandCholesky::factor_one_end(&bot, name).map_err(|e| shift(e, &|r| n - 1 - r))?;
+        let lt = BandCholesky::factor_one_end(&top, "top").ok()?;
+        let lb = BandCholesky::factor_one_end(&bot, "bottom").ok()?;
         // X_T[r][c] = (L_T^-1 A_TM e_r)[k - p + c], X_B[r][c] = (L_B^-1 A_BM e_r)[nb - 1 - c]
         let (mut x_top, mut x_bot) = (vec![0.0; p * p], vec![0.0; p * p]);
         for r in 0..p {
             let mut y: Vec<f64> = (0..k).map(|i| a.get(i, k + r)).collect();
-            forward_generic(&lt.fwd, p, &mut y);
+            lt.forward_generic(&mut y);
             let mut z: Vec<f64> = (0..nb).map(|i| a.get(n - 1 - i, k + r)).collect();
-            forward_generic(&lb.fwd, p, &mut z);
+            lb.forward_generic(&mut z);
             for c in 0..p {
                 x_top[r * p + c] = y[k - p + c];
                 x_bot[r * p + c] = z[nb - 1 - c];
@@ -186,7 +184,7 @@ impl TwoEnded {
                 middle.data[i * w + (j + p - i)] = s[i * p + j];
             }
         }
-        let lm = BandCholesky::factor_one_end(&middle, name).map_err(|e| shift(e, &|r| k + r))?;
+        let lm = BandCholesky::factor_one_end(&middle, "middle").ok()?;
         let mut s_inv = vec![0.0; p * p];
         for q in 0..p {
             let mut e = vec![0.0; p];
@@ -196,19 +194,7 @@ impl TwoEnded {
                 s_inv[r * p + q] = e[r];
             }
         }
-        Ok(TwoEnded { k, top_fwd: lt.fwd, top_bwd: lt.bwd, bot_fwd: lb.fwd, bot_bwd: lb.bwd, x_top, x_bot, s_inv })
-    }
-}
-
-/// `x = L^-1 x` over the pre-divided forward rows of any half-width (factoring only).
-fn forward_generic(fwd: &[f64], p: usize, x: &mut [f64]) {
-    let w = p + 1;
-    for i in 0..x.len() {
-        let mut s = x[i] * fwd[i * w + p];
-        for j in i.saturating_sub(p)..i {
-            s -= fwd[i * w + (j + p - i)] * x[j];
-        }
-        x[i] = s;
+        Some(TwoEnded { k, top_fwd: lt.fwd, top_bwd: lt.bwd, bot_fwd: lb.fwd, bot_bwd: lb.bwd, x_top, x_bot, s_inv })
     }
 }
 
@@ -216,9 +202,7 @@ impl BandCholesky {
     pub fn factor(a: &SymBand, name: &str) -> Result<Self, CoreError> {
         let mut f = Self::factor_one_end(a, name)?;
         if a.n >= TWO_ENDED_MIN_ROWS.max(8 * a.p) && a.p == TWO_ENDED_P {
-            // (a matrix the one-ended factor takes but whose middle block rounds to not
-            // positive definite is solved from one end)
-            f.two_ended = TwoEnded::factor(a, name).ok();
+            f.two_ended = TwoEnded::factor(a);
         }
         Ok(f)
     }
@@ -336,13 +320,12 @@ impl BandCholesky {
         solve_p3_plain(&self.fwd, &self.bwd, x);
     }
 
-    /// Any bandwidth: rows pre-divided by their diagonal, over the profile only; the unknown
-    /// just found stays in a register for the next row (its one dependent multiply-add).
-    fn solve_generic(&self, x: &mut [f64]) {
+    /// Forward substitution `x = L^-1 x` over the profile (the first half of
+    /// [`Self::solve_generic`]; also how [`TwoEnded`] takes its coupling blocks).
+    fn forward_generic(&self, x: &mut [f64]) {
         let (n, p) = (self.n, self.p);
         let w = p + 1;
         let x = &mut x[..n];
-        // forward: L z = b
         let mut prev = 0.0;
         for i in 0..n {
             let row = &self.fwd[i * w..(i + 1) * w];
@@ -357,6 +340,15 @@ impl BandCholesky {
             x[i] = s;
             prev = s;
         }
+    }
+
+    /// Any bandwidth: rows pre-divided by their diagonal, over the profile only; the unknown
+    /// just found stays in a register for the next row (its one dependent multiply-add).
+    fn solve_generic(&self, x: &mut [f64]) {
+        let (n, p) = (self.n, self.p);
+        let w = p + 1;
+        let x = &mut x[..n];
+        self.forward_generic(x);
         // backward: L^T x = z, x_j = z_j / L_jj - sum_i (L_ij / L_jj) x_i, scattered row by row
         for i in 0..n {
             x[i] *= self.fwd[i * w + p];
